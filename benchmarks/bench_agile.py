@@ -24,7 +24,7 @@ import graspkit
 from graspkit.agile.descriptors import grasp_images, hog_batch, hog_skimage
 from graspkit.agile.detect import find_hands
 
-DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "clouds"
+DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "clouds"
 
 #: name -> (file, gripper, GPD whole-process seconds from the issue)
 CLOUDS = {

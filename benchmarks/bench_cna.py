@@ -29,7 +29,7 @@ import graspkit
 from graspkit.cloud import sac
 from graspkit.cna import plan_cna
 
-DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
+DATA = Path(__file__).resolve().parents[1] / "tests" / "data"
 N_POINTS = 30_000
 
 

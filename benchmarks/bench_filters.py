@@ -18,7 +18,7 @@ import pytest
 from graspkit.cloud.filters import voxel_grid
 
 LEAF = 0.005
-BIN = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "rgbd" / "arc2017_princeton_bin"
+BIN = Path(__file__).resolve().parents[1] / "tests" / "data" / "rgbd" / "arc2017_princeton_bin"
 
 
 def arc_frame() -> np.ndarray:

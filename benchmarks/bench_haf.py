@@ -24,7 +24,7 @@ import pytest
 import graspkit
 from graspkit.haf import run_haf
 
-HAF = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "clouds" / "haf"
+HAF = Path(__file__).resolve().parents[1] / "tests" / "data" / "clouds" / "haf"
 CLOUDS = ["pcd1.pcd", "pcd2.pcd", "pcd3.pcd", "table1_mult_obj_rcs_1428580506606673.pcd"]
 
 

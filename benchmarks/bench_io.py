@@ -19,7 +19,7 @@ import pytest
 
 from graspkit.cloud.io import read_cloud, write_cloud
 
-CLOUDS = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "clouds"
+CLOUDS = Path(__file__).resolve().parents[1] / "tests" / "data" / "clouds"
 TABLE = CLOUDS / "haf" / "table1_mult_obj_rcs_1428580506606673.pcd"
 TEST0 = CLOUDS / "pcl" / "test0.pcd"
 

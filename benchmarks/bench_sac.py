@@ -19,7 +19,7 @@ from sac_compare import CAN_RADIUS, PLANE_NORMAL, angle_deg, can_scene, f1, plan
 
 from graspkit.cloud.sac import METHODS, fit
 
-DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
+DATA = Path(__file__).resolve().parents[1] / "tests" / "data"
 PLANE_GROUP = "plane, 30k points, 50% outliers"
 CYL_GROUP = "cylinder (tennis-ball can), 5k points, 50% outliers"
 REAL_GROUP = "plane, mOSD test0.pcd (190k finite points)"

@@ -17,8 +17,8 @@ def _vec(line: str) -> np.ndarray:
     return np.array([float(v) for v in re.findall(r"[-+]\d+\.\d+", line)])
 
 
-def test_info_on_an_organized_pcd(shared_data, capsys):
-    path = shared_data / "clouds" / "pcl" / "test0.pcd"
+def test_info_on_an_organized_pcd(real_data, capsys):
+    path = real_data / "clouds" / "pcl" / "test0.pcd"
     assert main(["info", str(path)]) == 0
     out = capsys.readouterr().out
     cloud = read_cloud(path)
@@ -51,8 +51,8 @@ def test_info_reports_bad_files_without_a_traceback(tmp_path, capsys):
     assert "error" in capsys.readouterr().err
 
 
-def test_plan_centroid_json_is_parseable(shared_data, capsys):
-    path = shared_data / "clouds" / "haf" / "pcd2.pcd"
+def test_plan_centroid_json_is_parseable(real_data, capsys):
+    path = real_data / "clouds" / "haf" / "pcd2.pcd"
     assert main(["plan", str(path), "--method", "centroid", "--json"]) == 0
     out = capsys.readouterr().out
     doc = json.loads(out)
@@ -66,16 +66,16 @@ def test_plan_centroid_json_is_parseable(shared_data, capsys):
     assert pts[:, 2].min() < grasps[0].position[2] <= pts[:, 2].max() + 1e-9
 
 
-def test_plan_centroid_table_and_gripper(shared_data, capsys):
-    path = shared_data / "clouds" / "gpd" / "krylon.pcd"
+def test_plan_centroid_table_and_gripper(real_data, capsys):
+    path = real_data / "clouds" / "gpd" / "krylon.pcd"
     assert main(["plan", str(path), "--method", "centroid", "--gripper", "pincher", "--up", "0", "0", "1"]) == 0
     out = capsys.readouterr().out
     assert out.startswith("centroid / pincher: 1 grasp(s)")
     assert re.search(r"^\s+0\s+1\.0000\s+\(", out, re.MULTILINE)
 
 
-def test_plan_unknown_method_is_an_error(shared_data, capsys):
-    path = shared_data / "clouds" / "haf" / "pcd2.pcd"
+def test_plan_unknown_method_is_an_error(real_data, capsys):
+    path = real_data / "clouds" / "haf" / "pcd2.pcd"
     assert main(["plan", str(path), "--method", "nosuch"]) == 2
     assert "nosuch" in capsys.readouterr().err
 

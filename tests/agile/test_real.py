@@ -19,8 +19,8 @@ def _closing_points(poses: np.ndarray, points: np.ndarray, geo) -> np.ndarray:
             & (loc[..., 2] <= 0) & (loc[..., 2] >= -geo.length)).sum(1)
 
 
-def test_krylon_can_with_the_agile_hand(shared_data) -> None:
-    cloud = graspkit.read_cloud(shared_data / "clouds" / "gpd" / "krylon.pcd")
+def test_krylon_can_with_the_agile_hand(real_data) -> None:
+    cloud = graspkit.read_cloud(real_data / "clouds" / "gpd" / "krylon.pcd")
     res = run_agile(cloud, gripper=AGILE_HAND, rng=0, num_samples=600)
     g = res.grasps
     assert len(g) >= 10
@@ -34,8 +34,8 @@ def test_krylon_can_with_the_agile_hand(shared_data) -> None:
 
 
 @pytest.mark.parametrize("name", ["pcd1", "pcd2", "pcd3"])
-def test_haf_objects(shared_data, name) -> None:
-    cloud = graspkit.read_cloud(shared_data / "clouds" / "haf" / f"{name}.pcd")
+def test_haf_objects(real_data, name) -> None:
+    cloud = graspkit.read_cloud(real_data / "clouds" / "haf" / f"{name}.pcd")
     res = run_agile(cloud, gripper=PINCHER, rng=0, num_samples=500, max_approach_angle_deg=90.0)
     g = res.grasps
     assert len(g) > 0, g.reason
@@ -48,8 +48,8 @@ def test_haf_objects(shared_data, name) -> None:
     assert np.all(g.approaches @ np.array([0.0, 0, -1]) >= -1e-9)  # never from below the table
 
 
-def test_osd_cylinders_in_the_camera_frame(shared_data) -> None:
-    cloud = graspkit.read_cloud(shared_data / "clouds" / "pcl" / "test31.pcd")
+def test_osd_cylinders_in_the_camera_frame(real_data) -> None:
+    cloud = graspkit.read_cloud(real_data / "clouds" / "pcl" / "test31.pcd")
     pts = cloud.points
     label = cloud.fields["label"].reshape(-1) // 10
     table = pts[(label == 0) & (cloud.fields["label"].reshape(-1) > 0) & np.isfinite(pts).all(1)]

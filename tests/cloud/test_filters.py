@@ -80,10 +80,10 @@ def test_voxel_grid_known_centroids_counts_and_order():
     np.testing.assert_allclose(voxel_downsample(pts, 0.005), res.points)
 
 
-def test_voxel_grid_matches_reference_on_real_cloud(shared_data):
+def test_voxel_grid_matches_reference_on_real_cloud(real_data):
     from graspkit import read_cloud
 
-    cloud = read_cloud(shared_data / "clouds" / "haf" / "pcd2.pcd")
+    cloud = read_cloud(real_data / "clouds" / "haf" / "pcd2.pcd")
     pts = cloud.points
     res = voxel_grid(cloud, 0.005)
     ref = _voxel_reference(pts, 0.005)

@@ -14,7 +14,7 @@ from graspkit.cloud.io import ENCODINGS, cloud_from_depth, read_cloud, read_dept
 from graspkit.cloud.types import Cloud
 from graspkit.errors import CloudFormatError, InvalidParameterError, InvalidPoseError
 
-# name -> (points, organized, extra fields) as documented in ../shared/data/README.md
+# name -> (points, organized, extra fields) as documented in tests/data/README.md
 REAL_CLOUDS = {
     "haf/pcd1.pcd": (2935, False, set()),
     "haf/pcd2.pcd": (5088, False, set()),
@@ -37,15 +37,15 @@ REAL_CLOUDS = {
 }
 
 
-def test_every_shared_cloud_is_listed(shared_data):
-    found = {p.relative_to(shared_data / "clouds").as_posix() for p in (shared_data / "clouds").rglob("*.pcd")}
+def test_every_shared_cloud_is_listed(real_data):
+    found = {p.relative_to(real_data / "clouds").as_posix() for p in (real_data / "clouds").rglob("*.pcd")}
     assert found == set(REAL_CLOUDS)
 
 
 @pytest.mark.parametrize("name", sorted(REAL_CLOUDS))
-def test_real_cloud_loads(shared_data, name):
+def test_real_cloud_loads(real_data, name):
     n, organized, fields = REAL_CLOUDS[name]
-    cloud = read_cloud(shared_data / "clouds" / name)
+    cloud = read_cloud(real_data / "clouds" / name)
     assert isinstance(cloud, Cloud)
     assert len(cloud) == n
     assert cloud.points.shape == (n, 3) and cloud.points.dtype == np.float64
@@ -62,21 +62,21 @@ def test_real_cloud_loads(shared_data, name):
         assert len(arr) == n and arr.flags.writeable
 
 
-def test_haf_clouds_sit_on_the_table(shared_data):
+def test_haf_clouds_sit_on_the_table(real_data):
     # robot frame, z up, table at z = 0 and removed
     for name in ("pcd1.pcd", "pcd2.pcd", "pcd3.pcd"):
-        z = read_cloud(shared_data / "clouds" / "haf" / name).points[:, 2]
+        z = read_cloud(real_data / "clouds" / "haf" / name).points[:, 2]
         assert z.min() > -0.01 and z.max() < 0.5
 
 
-def test_pcd2_values_match_the_text(shared_data):
-    cloud = read_cloud(shared_data / "clouds" / "haf" / "pcd2.pcd")
+def test_pcd2_values_match_the_text(real_data):
+    cloud = read_cloud(real_data / "clouds" / "haf" / "pcd2.pcd")
     # first data row of the file, stored as TYPE F SIZE 4
     np.testing.assert_array_equal(cloud.points[0], np.float32([0.0007522106, 0.05926216, 0.1454237]))
 
 
-def test_osd_labels_and_colours(shared_data):
-    cloud = read_cloud(shared_data / "clouds" / "pcl" / "test0.pcd")
+def test_osd_labels_and_colours(real_data):
+    cloud = read_cloud(real_data / "clouds" / "pcl" / "test0.pcd")
     label = cloud.fields["label"]
     assert label.dtype == np.uint32
     fin = cloud.finite_mask
@@ -179,8 +179,8 @@ def test_round_trip(tmp_path, suffix, encoding, data):
         np.testing.assert_array_equal(back.viewpoint, cloud.viewpoint)
 
 
-def test_round_trip_real_organized_cloud_with_nan(shared_data, tmp_path):
-    cloud = read_cloud(shared_data / "clouds" / "pcl" / "test0.pcd")
+def test_round_trip_real_organized_cloud_with_nan(real_data, tmp_path):
+    cloud = read_cloud(real_data / "clouds" / "pcl" / "test0.pcd")
     for encoding in ENCODINGS[".pcd"]:
         path = tmp_path / f"t_{encoding}.pcd"
         write_cloud(path, cloud, encoding)
@@ -398,15 +398,15 @@ def test_cloud_from_depth_rejects_bad_input(kwargs, error, match):
         cloud_from_depth(**args)
 
 
-def _arc(shared_data):
-    d = shared_data / "rgbd" / "arc2017_princeton_bin"
+def _arc(real_data):
+    d = real_data / "rgbd" / "arc2017_princeton_bin"
     K = np.loadtxt(d / "camera-0.intrinsics.txt")
     cam2world = np.loadtxt(d / "camera-0.pose.txt")
     return d, K, cam2world
 
 
-def test_read_depth_image_arc_png(shared_data, tmp_path):
-    d, _, _ = _arc(shared_data)
+def test_read_depth_image_arc_png(real_data, tmp_path):
+    d, _, _ = _arc(real_data)
     depth = read_depth_image(d / "input-0.depth.png")
     assert depth.dtype == np.uint16 and depth.shape == (480, 640)
     assert 0.2 < (depth == 0).mean() < 0.5 and 5000 < np.median(depth[depth > 0]) < 11000  # 0.1 mm units
@@ -420,8 +420,8 @@ def test_read_depth_image_arc_png(shared_data, tmp_path):
 
 
 @pytest.mark.parametrize("image", ["background-0.depth.png", "input-0.depth.png"])
-def test_arc_bin_back_projects_to_a_level_floor(shared_data, image):
-    d, K, cam2world = _arc(shared_data)
+def test_arc_bin_back_projects_to_a_level_floor(real_data, image):
+    d, K, cam2world = _arc(real_data)
     bin_bottom = np.loadtxt(d / "bin-position.txt")
     cloud = cloud_from_depth(d / image, K, depth_scale=1e-4, cam2world=cam2world, color=None)
     assert (cloud.width, cloud.height) == (640, 480)

@@ -21,11 +21,11 @@ FUZZ = settings(max_examples=50, deadline=None, suppress_health_check=[HealthChe
 
 
 @pytest.fixture(scope="module")
-def seeds(shared_data, tmp_path_factory) -> dict[str, bytes]:
+def seeds(real_data, tmp_path_factory) -> dict[str, bytes]:
     """Small real files in every format and encoding (name -> bytes)."""
     out = tmp_path_factory.mktemp("seeds")
-    pcd2 = shared_data / "clouds" / "haf" / "pcd2.pcd"
-    krylon = shared_data / "clouds" / "gpd" / "krylon.pcd"
+    pcd2 = real_data / "clouds" / "haf" / "pcd2.pcd"
+    krylon = real_data / "clouds" / "gpd" / "krylon.pcd"
     files = {"pcd2_ascii.pcd": pcd2.read_bytes(), "krylon_ascii.pcd": krylon.read_bytes()}
     small = read_cloud(krylon).select(np.arange(300))
     small = small.with_fields(normals=np.tile([0.0, 0.0, 1.0], (300, 1)), label=np.arange(300, dtype=np.uint16))
@@ -37,7 +37,7 @@ def seeds(shared_data, tmp_path_factory) -> dict[str, bytes]:
         files[f"krylon_{enc}.ply"] = (out / f"k_{enc}.ply").read_bytes()
     # test0.pcd's header (organized 640x480, label x y z rgba) with its compressed block cut to
     # a small organized cloud of the same layout
-    organized = read_cloud(shared_data / "clouds" / "pcl" / "test0.pcd")
+    organized = read_cloud(real_data / "clouds" / "pcl" / "test0.pcd")
     grid = Cloud(organized.grid()[200:212, 300:316].reshape(-1, 3),
                  {k: v.reshape((480, 640) + v.shape[1:])[200:212, 300:316].reshape((192,) + v.shape[1:])
                   for k, v in organized.fields.items()}, width=16, height=12)

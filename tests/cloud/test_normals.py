@@ -216,8 +216,8 @@ def test_bad_points_and_params_dataclass():
 
 
 # -- real data -------------------------------------------------------------------------------------
-def test_real_cloud_normals_are_unit_smooth_and_match_reference(shared_data):
-    pts = _read_pcd(shared_data / "clouds" / "haf" / "pcd2.pcd")
+def test_real_cloud_normals_are_unit_smooth_and_match_reference(real_data):
+    pts = _read_pcd(real_data / "clouds" / "haf" / "pcd2.pcd")
     assert pts.shape == (5088, 3)
     up = np.array([0, 0, 1.0])
     n, curv = estimate_normals(pts, k=20, orient_to=up)
@@ -249,12 +249,12 @@ def test_scipy_fallback_gives_the_same_normals(monkeypatch):
         np.testing.assert_allclose(c_a, c_b, atol=1e-12)
 
 
-def test_real_kinect_scene_voxelised_then_normals_find_the_table(shared_data):
+def test_real_kinect_scene_voxelised_then_normals_find_the_table(real_data):
     """mOSD test0: organized 640x480 Kinect frame, camera frame, labels 1-9 = table."""
     from graspkit import read_cloud
     from graspkit.cloud.filters import voxel_grid
 
-    cloud = read_cloud(shared_data / "clouds" / "pcl" / "test0.pcd")
+    cloud = read_cloud(real_data / "clouds" / "pcl" / "test0.pcd")
     assert cloud.is_organized and not cloud.finite_mask.all()
     vox = voxel_grid(cloud, 0.005, fields=["label"])  # NaN rows skipped, labels by majority
     label = vox.fields["label"]

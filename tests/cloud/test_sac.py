@@ -447,12 +447,12 @@ def test_user_model_plugs_in():
 
 
 # --------------------------------------------------------------------------------------------
-# real clouds (mOSD Kinect scenes, ../shared/data/clouds/pcl)
+# real clouds (mOSD Kinect scenes, tests/data/clouds/pcl)
 # --------------------------------------------------------------------------------------------
-def test_real_test0_largest_plane_is_the_table(shared_data):
+def test_real_test0_largest_plane_is_the_table(real_data):
     import graspkit
 
-    cloud = graspkit.read_cloud(shared_data / "clouds" / "pcl" / "test0.pcd")
+    cloud = graspkit.read_cloud(real_data / "clouds" / "pcl" / "test0.pcd")
     label = cloud.fields["label"].astype(int).ravel()
     table = (label >= 1) & (label <= 9)
     params, mask, info = fit(cloud, "plane", threshold=0.01, rng=0)
@@ -475,11 +475,11 @@ def _side_circle_radius(points, normals, up):
     return float(sol.x[2])
 
 
-def test_real_test31_cylinder_radius_per_object(shared_data):
+def test_real_test31_cylinder_radius_per_object(real_data):
     import graspkit
     from graspkit.cloud.normals import estimate_normals
 
-    cloud = graspkit.read_cloud(shared_data / "clouds" / "pcl" / "test31.pcd")
+    cloud = graspkit.read_cloud(real_data / "clouds" / "pcl" / "test31.pcd")
     label = cloud.fields["label"].astype(int).ravel()
     finite = cloud.finite_mask
     table, _, _ = fit(cloud, "plane", rng=0)

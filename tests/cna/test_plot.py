@@ -29,9 +29,9 @@ def test_plot_of_a_cloud_without_grasp_still_renders(tmp_path):
     assert "no grasp" in fig.get_axes()[1].get_title()
 
 
-def test_cli_plan_with_plot(shared_data, tmp_path, capsys):
+def test_cli_plan_with_plot(real_data, tmp_path, capsys):
     out = tmp_path / "pcd2.png"
-    code = main(["plan", str(shared_data / "clouds" / "haf" / "pcd2.pcd"), "--method", "cna", "--plot", str(out),
+    code = main(["plan", str(real_data / "clouds" / "haf" / "pcd2.pcd"), "--method", "cna", "--plot", str(out),
                  "--param", "scoring=thesis"])
     assert code == 0 and out.stat().st_size > 20_000
     assert "cna / vacuum" in capsys.readouterr().out

@@ -49,16 +49,16 @@ def _check(points, grasps, up, gripper):
 
 
 @pytest.mark.parametrize("gripper", ["vacuum", "pincher"])
-def test_haf_pcd2(shared_data, gripper):
-    cloud = graspkit.read_cloud(shared_data / "clouds" / "haf" / "pcd2.pcd")  # robot frame, z up
+def test_haf_pcd2(real_data, gripper):
+    cloud = graspkit.read_cloud(real_data / "clouds" / "haf" / "pcd2.pcd")  # robot frame, z up
     g = plan_cna(cloud, gripper=gripper, rng=0)
     _check(cloud.points, g, np.array([0.0, 0.0, 1.0]), gripper)
 
 
 @pytest.fixture(scope="module")
-def osd_boxes(shared_data):
+def osd_boxes(real_data):
     """The labelled object segments of test0.pcd, and ``up`` from the table plane (camera frame)."""
-    cloud = graspkit.read_cloud(shared_data / "clouds" / "pcl" / "test0.pcd")
+    cloud = graspkit.read_cloud(real_data / "clouds" / "pcl" / "test0.pcd")
     label = cloud.fields["label"].astype(int).reshape(-1)
     finite = cloud.finite_mask
     table = cloud.points[finite & (label >= 1) & (label <= 9)]

@@ -30,9 +30,9 @@ def test_plot_of_empty_result(tmp_path) -> None:
     assert out.is_file()
 
 
-def test_cli_plan_with_plot(shared_data, tmp_path, capsys) -> None:
+def test_cli_plan_with_plot(real_data, tmp_path, capsys) -> None:
     out = tmp_path / "cli.png"
-    rc = main(["plan", str(shared_data / "clouds" / "haf" / "pcd2.pcd"), "--method", "haf", "--plot", str(out)])
+    rc = main(["plan", str(real_data / "clouds" / "haf" / "pcd2.pcd"), "--method", "haf", "--plot", str(out)])
     assert rc == 0
     assert out.is_file()
     assert "haf / pincher" in capsys.readouterr().out

@@ -12,8 +12,8 @@ CLOUDS = ["pcd1.pcd", "pcd2.pcd", "pcd3.pcd", "table1_mult_obj_rcs_1428580506606
 
 @pytest.mark.parametrize("gripper", ["pincher", "wide"])
 @pytest.mark.parametrize("name", CLOUDS)
-def test_grasps_lie_on_observed_geometry(shared_data, name: str, gripper: str) -> None:
-    cloud = graspkit.read_cloud(shared_data / "clouds" / "haf" / name)
+def test_grasps_lie_on_observed_geometry(real_data, name: str, gripper: str) -> None:
+    cloud = graspkit.read_cloud(real_data / "clouds" / "haf" / name)
     pts = cloud.points[cloud.finite_mask]
     g = graspkit.plan_grasps(cloud, method="haf", gripper=gripper)
     if gripper == "wide":  # these objects were recorded for a wide hand; the 3.5 cm Pincher may find none

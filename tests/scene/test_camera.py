@@ -268,10 +268,10 @@ def _window_sigma(depth: np.ndarray, w: int = 12) -> np.ndarray:
     return np.column_stack([np.median(blocks[smooth], axis=1), res[smooth].std(axis=1)])
 
 
-def test_sr300_noise_is_the_size_of_the_real_capture(shared_data):
+def test_sr300_noise_is_the_size_of_the_real_capture(real_data):
     from PIL import Image
 
-    real = np.asarray(Image.open(shared_data / "rgbd" / "arc2017_princeton_bin" / "background-0.depth.png"), float) / 1e4
+    real = np.asarray(Image.open(real_data / "rgbd" / "arc2017_princeton_bin" / "background-0.depth.png"), float) / 1e4
     real[real == 0] = np.nan
     stats = _window_sigma(real)
     floor = stats[(stats[:, 0] > 0.7) & (stats[:, 0] < 0.9)]

@@ -12,10 +12,10 @@ from graspkit.scene import catalog as cat
 from graspkit.scene.catalog import get_item, item_mesh, item_stable_poses, load_catalog, register_item
 
 
-def test_forty_items_with_official_data(shared_data):
+def test_forty_items_with_official_data(real_data):
     items = load_catalog(include_registered=False)
     assert len(items) == 40
-    official = json.loads((shared_data / "arc2017_items" / "items.json").read_text())
+    official = json.loads((real_data / "arc2017_items" / "items.json").read_text())
     for rec in official:
         spec = items[rec["name"]]
         assert spec.type == rec["type"]

@@ -55,9 +55,9 @@ def test_repair_keeps_a_ring_open():
     assert not solid.contains([[0.0, 0.0, 0.0]])[0]  # the hole stays a hole
 
 
-def test_shipped_scan_matches_a_rebuild(shared_data):
+def test_shipped_scan_matches_a_rebuild(real_data):
     spec = get_item("glue_sticks")
-    rebuilt = repair_scan(shared_data / spec.mesh_path, dimensions_m=spec.scan_dimensions_m, model=spec.scan_model)
+    rebuilt = repair_scan(real_data / spec.mesh_path, dimensions_m=spec.scan_dimensions_m, model=spec.scan_model)
     shipped, poses = load_model_archive()
     assert len(shipped) == 16 and len(poses) == 40
     assert np.allclose(shipped["glue_sticks"].vertices, rebuilt.vertices, atol=1e-6)
