@@ -13,7 +13,7 @@ import pytest
 
 from graspkit.scene import make_scene, render
 from graspkit.strategy.clutter import ClutterParams, extract_surfaces, remove_background, run_clutter
-from graspkit.strategy.stow import draw_items
+from graspkit.experiments.pick_step import draw_items
 
 
 def _tote(n: int, seed: int):

@@ -8,7 +8,7 @@ Targets of issue 4: one trial attempt, from scene to outcome, in under 0.5 s exc
   fresh scene, SR300 render with noise, segment with leakage, outcome of the nominal and the
   perturbed pose (World build + one ray-engine call).
 * ``test_outcome_*``: the outcome model alone on a prebuilt scene (World build + evaluation).
-* ``test_label_*``: :func:`graspkit.evaluate.label_grasps` on 5,000 poses of one scene (World prebuilt).
+* ``test_label_*``: :func:`graspkit.training.data.label_grasps` on 5,000 poses of one scene (World prebuilt).
 
 Run with ``pytest benchmarks/bench_evaluate.py``.
 """
@@ -18,7 +18,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from graspkit.evaluate import ImprecisionParams, label_grasps, make_world, evaluate_poses, scene_world, topdown_poses
+from graspkit.evaluate import ImprecisionParams, make_world, evaluate_poses
+from graspkit.training.data import label_grasps, scene_world, topdown_poses
 from graspkit.evaluate.trials import _planner_callable, run_attempt
 from graspkit.grippers import get_gripper
 from graspkit.scene import make_scene, render

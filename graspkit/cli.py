@@ -8,63 +8,38 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.util
-import json
 import sys
 import time
 from importlib import resources
 from typing import Any, Sequence
 
-import numpy as np
-
+from ._cli_util import fmt_vec
+from ._cli_util import grasp_table, parse_params
 from .errors import GraspkitError, ModelFileError
 
-__all__ = ["main"]
+__all__ = ["main", "build_parser", "grasp_table", "demo_cloud_path"]
 
-# Feature packages that contribute subcommands; missing ones are skipped.
-_FEATURE_CLIS = (
-    "graspkit.evaluate.cli",
-    "graspkit.haf.cli",
-    "graspkit.agile.cli",
-    "graspkit.robot.cli",
-    "graspkit.strategy.cli",
-    "graspkit.experiments.cli",
-)
+#: Feature subcommands: name -> (module with a ``register(subparsers)`` function, one-line help).
+#: Only the module of the command being run is imported; the others appear in ``--help`` by name.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "evaluate": ("graspkit.evaluate.cli", "simulated grasp-and-lift trials (thesis chapter 4 protocol)"),
+    "train": ("graspkit.training.cli", "train the learned models shipped with graspkit"),
+    "robot": ("graspkit.robot.cli", "Baxter reachability: study, grasp checks"),
+    "pick": ("graspkit.strategy.cli", "plan a pick with the strategy table or the learned selector"),
+    "experiments": ("graspkit.experiments.cli", "reproduce the thesis's chapter 4 in simulation (tables, figures, goals)"),
+}
 
-
-def _parse_value(text: str) -> Any:
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError:
-        return text
+#: Methods with a ``--plot`` figure: name -> ``"module:function"``.
+FIGURES = {"cna": "graspkit.cna:plot", "haf": "graspkit.haf:plot", "agile": "graspkit.agile:plot"}
 
 
-def _parse_params(items: Sequence[str] | None) -> dict[str, Any]:
-    params: dict[str, Any] = {}
-    for item in items or ():
-        if "=" not in item:
-            raise GraspkitError(f"--param expects NAME=VALUE, got {item!r}")
-        key, value = item.split("=", 1)
-        params[key.strip()] = _parse_value(value)
-    return params
-
-
-def _fmt_vec(v: np.ndarray) -> str:
-    return "(" + ", ".join(f"{x:+.3f}" for x in v) + ")"
-
-
-def grasp_table(grasps: Any, top: int | None = None) -> str:
-    """A plain-text table of grasps: rank, score, position, approach, closing, width."""
-    rows = [f"{'#':>3}  {'score':>9}  {'position (m)':<26}  {'approach z':<26}  {'closing x':<26}  {'width':>6}"]
-    for i, g in enumerate(grasps):
-        if top is not None and i >= top:
-            break
-        width = "" if not np.isfinite(g.width) else f"{g.width:.3f}"
-        rows.append(f"{i:>3}  {g.score:>9.4f}  {_fmt_vec(g.position):<26}  {_fmt_vec(g.approach):<26}  "
-                    f"{_fmt_vec(g.closing):<26}  {width:>6}")
-    if not len(grasps):
-        rows.append(f"  (no grasp: {grasps.reason or 'empty'})")
-    return "\n".join(rows)
+def _plot_function(method: str) -> Any:
+    """The figure function of ``method``, or a one-line error when the method has none."""
+    target = FIGURES.get(method.lower())
+    if target is None:
+        raise GraspkitError(f"method {method!r} has no --plot figure (figures: {', '.join(sorted(FIGURES))})")
+    module_name, func_name = target.split(":")
+    return getattr(importlib.import_module(module_name), func_name)
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
@@ -78,9 +53,9 @@ def _cmd_info(args: argparse.Namespace) -> int:
     print(f"fields:     x y z {' '.join(cloud.field_names())}".rstrip())
     if n_finite:
         lo, hi = cloud.bounds()
-        print(f"bounds min: {_fmt_vec(lo)}")
-        print(f"bounds max: {_fmt_vec(hi)}")
-        print(f"extent:     {_fmt_vec(hi - lo)}")
+        print(f"bounds min: {fmt_vec(lo)}")
+        print(f"bounds max: {fmt_vec(hi)}")
+        print(f"extent:     {fmt_vec(hi - lo)}")
     return 0
 
 
@@ -89,15 +64,13 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from .planners import plan_grasps
 
     cloud = read_cloud(args.file)
-    params = _parse_params(args.param)
+    params = parse_params(args.param)
+    plot = _plot_function(args.method) if args.plot else None
     t0 = time.perf_counter()
     grasps = plan_grasps(cloud, method=args.method, gripper=args.gripper, rng=args.seed, up=args.up, **params)
     dt = time.perf_counter() - t0
-    if args.plot:
-        module = importlib.import_module(f"graspkit.{args.method.lower()}")
-        if not hasattr(module, "plot"):
-            raise GraspkitError(f"method {args.method!r} has no --plot figure")
-        module.plot(cloud, args.plot, gripper=args.gripper, up=args.up, rng=args.seed, **params)
+    if plot is not None:
+        plot(cloud, args.plot, gripper=args.gripper, up=args.up, rng=args.seed, **params)
     if args.json:
         print(grasps.top(args.top).to_json(indent=2))
     else:
@@ -122,7 +95,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         cloud = read_cloud(p)
     lo, hi = cloud.bounds()
     print(f"graspkit demo: {len(cloud)} points of a real object (haf_grasping pcd2.pcd, BSD-3-Clause)")
-    print(f"extent {_fmt_vec(hi - lo)} m, robot frame, z up\n")
+    print(f"extent {fmt_vec(hi - lo)} m, robot frame, z up\n")
     runs = []
     for name in available_planners():
         grippers = [DEFAULT_GRIPPER.get(name, "pincher")]
@@ -147,66 +120,75 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             print(f"{name:<9} {gripper:<8} {'-':>6} {'-':>8}  unavailable: {dt}")
         elif len(grasps):
             best = grasps[0]
-            print(f"{name:<9} {gripper:<8} {len(grasps):>6} {dt * 1e3:>8.1f}  {_fmt_vec(best.position):<26} "
-                  f"{_fmt_vec(best.approach):<26} {best.score:>8.4f}")
+            print(f"{name:<9} {gripper:<8} {len(grasps):>6} {dt * 1e3:>8.1f}  {fmt_vec(best.position):<26} "
+                  f"{fmt_vec(best.approach):<26} {best.score:>8.4f}")
         else:
             print(f"{name:<9} {gripper:<8} {0:>6} {dt * 1e3:>8.1f}  no grasp: {grasps.reason}")
     return 0
 
 
-def train_subparsers(subparsers: Any) -> Any:
-    """The subparsers of the shared ``graspkit train`` group, created on first use.
+def _registries() -> str:
+    """The registered methods and grippers, for ``--help`` (no planner is imported)."""
+    from ._planner_lookup import planner_names
+    from .grippers import GRIPPERS
+    from .planners import DEFAULT_GRIPPER
 
-    Feature packages add ``graspkit train <model>`` through this, so that several of them can
-    share one ``train`` command.
+    methods = ", ".join(f"{m} ({DEFAULT_GRIPPER[m]})" if m in DEFAULT_GRIPPER else m for m in planner_names())
+    return f"methods (default gripper): {methods}\ngrippers: {', '.join(GRIPPERS)}"
+
+
+def _wanted(argv: Sequence[str]) -> str | None:
+    """The subcommand named on the command line (the first word that is not an option)."""
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The ``graspkit`` parser; of the feature subcommands only the one in ``argv`` is loaded.
+
+    With ``argv=None`` every feature subcommand is loaded (a complete parser, e.g. for docs).
     """
-    train = getattr(subparsers, "_name_parser_map", {}).get("train")
-    if train is None:
-        train = subparsers.add_parser("train", help="train the learned models shipped with graspkit")
-        train.set_defaults(func=lambda a: train.print_help() or 0)
-    sub = getattr(train, "_graspkit_sub", None)
-    if sub is None:
-        sub = train.add_subparsers(dest="train_command")
-        train._graspkit_sub = sub
-    return sub
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="graspkit", description="Robot grasps from 3D point clouds.")
-    sub = parser.add_subparsers(dest="command", required=True)
+    registries = _registries()
+    parser = argparse.ArgumentParser(prog="graspkit", description="Robot grasps from 3D point clouds.",
+                                     epilog=registries, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("info", help="describe a point-cloud file")
     p.add_argument("file")
     p.set_defaults(func=_cmd_info)
 
-    p = sub.add_parser("plan", help="plan grasps on a point-cloud file")
+    p = sub.add_parser("plan", help="plan grasps on a point-cloud file", epilog=registries,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("file")
-    p.add_argument("--method", default="cna", help="cna, haf, agile or centroid")
-    p.add_argument("--gripper", default=None, help="vacuum or pincher (default: per method)")
+    p.add_argument("--method", default="cna", help="a registered method (listed below)")
+    p.add_argument("--gripper", default=None, help="a gripper name (default: per method, listed below)")
     p.add_argument("--up", type=float, nargs=3, default=(0.0, 0.0, 1.0), metavar=("X", "Y", "Z"),
                    help="direction against gravity in the cloud frame")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--top", type=int, default=10, help="how many grasps to print")
     p.add_argument("--json", action="store_true", help="print grasps as JSON")
-    p.add_argument("--plot", default=None, metavar="PNG", help="write the planner's figure")
+    p.add_argument("--plot", default=None, metavar="PNG",
+                   help=f"write the planner's figure ({', '.join(FIGURES)})")
     p.add_argument("--param", action="append", metavar="NAME=VALUE", help="planner parameter")
     p.set_defaults(func=_cmd_plan)
 
     p = sub.add_parser("demo", help="plan grasps on a bundled real cloud with every planner")
     p.set_defaults(func=_cmd_demo)
 
-    for module_name in _FEATURE_CLIS:
-        try:
-            found = importlib.util.find_spec(module_name) is not None
-        except ModuleNotFoundError:  # the feature package itself is absent
-            found = False
-        if found:
+    wanted = None if argv is None else _wanted(argv)
+    for name, (module_name, help_text) in COMMANDS.items():
+        if name in sub.choices:  # registered along with an earlier command of the same module
+            continue
+        if argv is None or name == wanted:
             importlib.import_module(module_name).register(sub)
+        else:
+            sub.add_parser(name, help=help_text, add_help=False)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    """Run the ``graspkit`` command on ``argv`` (default: ``sys.argv[1:]``); the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)

@@ -97,3 +97,69 @@ def test_no_command_is_a_usage_error(capsys):
     with pytest.raises(SystemExit) as err:
         main([])
     assert err.value.code == 2
+
+
+def test_help_lists_the_registered_methods_and_grippers_without_importing_planners():
+    import subprocess
+    import sys
+
+    code = ("import sys\nfrom graspkit.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+            "print('LOADED', sorted(m for m in sys.modules if m.startswith('graspkit.')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    from graspkit._planner_lookup import planner_names
+    from graspkit.grippers import GRIPPERS
+
+    epilog = out[out.index("methods (default gripper):"):]
+    for name in planner_names():
+        assert name in epilog
+    assert f"grippers: {', '.join(GRIPPERS)}" in out
+    loaded = out[out.index("LOADED"):]
+    for heavy in ("graspkit.cna", "graspkit.haf", "graspkit.agile", "graspkit.baseline", "graspkit.evaluate",
+                  "graspkit.scene", "graspkit.robot", "graspkit.strategy", "graspkit.training", "graspkit.experiments"):
+        assert f"'{heavy}" not in loaded, f"--help imported {heavy}"
+
+
+def test_every_lazy_command_registers_what_the_table_promises():
+    import argparse
+    import importlib
+
+    from graspkit.cli import COMMANDS
+
+    for name, (module_name, help_text) in COMMANDS.items():
+        sub = argparse.ArgumentParser().add_subparsers()
+        importlib.import_module(module_name).register(sub)
+        assert name in sub.choices, f"{module_name} does not add {name!r}"
+        shown = {a.dest: a.help for a in sub._choices_actions}
+        assert shown[name] == help_text, f"--help shows {help_text!r} for {name}, the command says {shown[name]!r}"
+
+
+def test_a_full_parser_has_every_command_and_each_subcommand_parses():
+    from graspkit.cli import COMMANDS, build_parser
+
+    parser = build_parser()
+    args = parser.parse_args(["train", "haf", "--scenes", "3"])
+    assert args.train_command == "haf" and args.scenes == 3 and args.labels == "outcome"
+    args = parser.parse_args(["train", "selector", "--attempts", "2"])
+    assert args.train_command == "selector" and args.attempts == 2
+    args = parser.parse_args(["train", "agile", "--grippers", "pincher"])
+    assert args.grippers == ["pincher"] and args.samples == 500
+    sub = next(a for a in parser._actions if a.dest == "command")
+    assert set(COMMANDS) <= set(sub.choices)
+    for name in COMMANDS:  # the real parsers, not the --help placeholders
+        assert any(a.dest != "help" for a in sub.choices[name]._actions), name
+
+
+@pytest.mark.parametrize("method", ["centroid", "clutter"])
+def test_plot_of_a_method_without_a_figure_says_so_in_one_line(real_data, tmp_path, capsys, method):
+    out = tmp_path / "fig.png"
+    rc = main(["plan", str(real_data / "clouds" / "haf" / "pcd2.pcd"), "--method", method, "--plot", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2 and not out.exists()
+    assert err.count("\n") == 1 and f"method {method!r} has no --plot figure" in err
+    assert "cna" in err and "haf" in err and "agile" in err
+
+
+def test_train_without_a_model_prints_its_help(capsys):
+    assert main(["train"]) == 0
+    out = capsys.readouterr().out
+    assert "haf" in out and "agile" in out and "selector" in out

@@ -21,6 +21,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "graspkit"
 LAYERS: dict[str, int] = {
     "graspkit.errors": 0,
     "graspkit._validate": 1,
+    "graspkit._cli_util": 1,  # the command lines' shared helpers: a leaf on errors alone
     "graspkit.transforms": 2,
     "graspkit.grippers": 2,
     "graspkit.grasp": 3,
@@ -40,11 +41,10 @@ LAYERS: dict[str, int] = {
     "graspkit.scene": 8,
     "graspkit.viz": 8,
     "graspkit.evaluate": 9,
-    "graspkit.training": 10,
-    "graspkit.strategy": 11,
+    "graspkit.strategy": 10,
+    "graspkit.training": 11,  # above strategy: the selector learns on strategy's features
     "graspkit.experiments": 12,
-    # Command lines: the shared helpers are a leaf, every feature's cli sits on the cli layer.
-    "graspkit._cli_util": 13,
+    # Command lines: every feature's cli sits on the cli layer, below the root command.
     "graspkit.cna.cli": 13,
     "graspkit.haf.cli": 13,
     "graspkit.agile.cli": 13,
@@ -53,6 +53,7 @@ LAYERS: dict[str, int] = {
     "graspkit.viz.cli": 13,
     "graspkit.evaluate.cli": 13,
     "graspkit.strategy.cli": 13,
+    "graspkit.training.cli": 13,
     "graspkit.experiments.cli": 13,
     "graspkit.cli": 14,
     # The public face: the package itself re-exports from below and is imported by nothing.

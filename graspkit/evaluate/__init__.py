@@ -1,4 +1,4 @@
-"""Simulated grasp-and-lift: the outcome model, isolated-item trials, reports, training labels.
+"""Simulated grasp-and-lift: the outcome model, isolated-item trials, reports.
 
 The thesis judged every planner on a real Baxter (10 attempts per item, success % and failure
 reasons; chapter 4).  This package does the same in simulation:
@@ -7,7 +7,6 @@ reasons; chapter 4).  This package does the same in simulation:
   and if not, which of the thesis's failure reasons applies (:mod:`.reasons`);
 * :func:`isolated_trials`: the thesis protocol on rendered scenes with robot imprecision;
 * :mod:`.reports`: markdown, JSON and figures in the style of thesis Figures 4.4-4.8;
-* :mod:`.training`: scenes and batched labels for the learned planners (HAF, AGILE).
 
 Names load lazily, so importing this package (e.g. for the CLI) stays light.
 
@@ -26,8 +25,6 @@ __all__ = [
     "World", "make_world", "REASONS",
     "ImprecisionParams", "perturb_poses", "isolated_trials", "TrialResults", "AttemptRecord",
     "write_report", "results_markdown", "load_results",
-    "TrainingScene", "sample_scenes", "scene_world", "label_grasps", "outcome_batch", "label_topdown",
-    "topdown_poses", "topdown_heights", "sample_topdown_candidates", "sample_hand_candidates", "height_grid",
 ]
 
 _LAZY = {
@@ -37,9 +34,6 @@ _LAZY = {
     "ImprecisionParams": ".trials", "perturb_poses": ".trials", "isolated_trials": ".trials",
     "TrialResults": ".trials", "AttemptRecord": ".trials",
     "write_report": ".reports", "results_markdown": ".reports", "load_results": ".reports",
-    **{name: ".training" for name in (
-        "TrainingScene", "sample_scenes", "scene_world", "label_grasps", "outcome_batch", "label_topdown",
-        "topdown_poses", "topdown_heights", "sample_topdown_candidates", "sample_hand_candidates", "height_grid")},
 }
 
 

@@ -2,7 +2,7 @@
 
 :func:`evaluate_poses` is the one batched implementation: it judges many poses of one gripper on
 one item in one :class:`~graspkit.evaluate.world.World`, with every ray of every pose in one ray-engine
-call.  :func:`grasp_outcome` (one pose) and :func:`graspkit.evaluate.training.label_grasps` (thousands
+call.  :func:`grasp_outcome` (one pose) and :func:`graspkit.training.data.label_grasps` (thousands
 of candidate poses) both go through it.  The models are in :mod:`.suction` and :mod:`.pincher`; every
 constant is a field of :class:`OutcomeParams` and is documented, with its source, in
 ``docs/evaluation.md``.

@@ -33,6 +33,7 @@ from ..grippers import GripperSpec, get_gripper
 from ..planners import as_rng
 from ..transforms import matrix_from_axis_angle
 from . import reasons as R
+from .markdown import results_markdown
 from .outcome import OutcomeParams, evaluate_poses
 from .world import make_world
 
@@ -285,8 +286,6 @@ class TrialResults:
 
     def to_markdown(self) -> str:
         """The per-item table, the average and the failure counts, as markdown."""
-        from .reports import results_markdown
-
         return results_markdown([self])
 
 
@@ -326,9 +325,10 @@ def _planner_callable(planner: str | Callable[..., Grasps], planner_params: Mapp
         return name, run
     if not isinstance(planner, str):
         raise InvalidParameterError(f"planner must be a method name or a callable, got {type(planner).__name__}")
-    from ..planners import _resolve, plan_grasps
+    from .._planner_lookup import get_planner
+    from ..planners import plan_grasps
 
-    _resolve(planner)  # fail early with UnknownMethodError
+    get_planner(planner)  # fail early with UnknownMethodError
 
     def run_named(cloud: Any, spec: GripperSpec, rng: np.random.Generator) -> Grasps:
         return plan_grasps(cloud, method=planner, gripper=spec, rng=rng, **planner_params)

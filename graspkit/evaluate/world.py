@@ -21,7 +21,7 @@ import trimesh
 
 from ..errors import InvalidParameterError, UnknownItemError
 
-__all__ = ["World", "make_world", "ITEM", "SUPPORT", "OTHER", "ItemProps", "item_props"]
+__all__ = ["World", "make_world", "ITEM", "SUPPORT", "OTHER", "ItemProps", "item_props", "ray_intersector"]
 
 #: Body ids of a :class:`World`'s triangles.
 ITEM, SUPPORT, OTHER = 0, 1, 2
@@ -92,7 +92,11 @@ def item_props(item: Any) -> tuple[ItemProps, np.ndarray | None]:
     ), pose
 
 
-def _intersector(mesh: trimesh.Trimesh) -> Any:
+def ray_intersector(mesh: trimesh.Trimesh) -> Any:
+    """A ray engine on ``mesh``: Embree when ``embreex`` is installed, else trimesh's NumPy one.
+
+    Both answer ``intersects_first(origins (R, 3), directions (R, 3)) -> (R,) face index or -1``.
+    """
     try:
         from trimesh.ray.ray_pyembree import RayMeshIntersector
 
@@ -170,7 +174,7 @@ class World:
         nn = np.linalg.norm(normal, axis=1, keepdims=True)
         self._normals = np.where(nn > 0, normal / np.maximum(nn, 1e-300), 0.0)
         self._plane_d = np.einsum("ij,ij->i", self._normals, tri[:, 0])
-        self._engine = _intersector(self.mesh)
+        self._engine = ray_intersector(self.mesh)
         self.item_mesh = item_mesh
         self.mass = float(mass)
         self.com = np.asarray(com, dtype=np.float64)
@@ -251,7 +255,7 @@ def _label_center(item_mesh: trimesh.Trimesh, name: str, item2world: np.ndarray 
     d_world = R @ d
     far = com + d_world * (2 * float(item_mesh.scale) + 1.0)
     # cast from outside back towards the centre of mass: the first hit is the outer surface
-    engine = _intersector(item_mesh)
+    engine = ray_intersector(item_mesh)
     tri = np.asarray(engine.intersects_first(far[None], -d_world[None]), dtype=np.int64)[0]
     if tri < 0:
         v = np.asarray(item_mesh.vertices, dtype=np.float64)

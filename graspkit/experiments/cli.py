@@ -10,7 +10,6 @@ Examples
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import Any
 
 __all__ = ["register"]
@@ -23,10 +22,10 @@ def _cmd_experiments(args: argparse.Namespace) -> int:
     from .runner import ExperimentParams, load_experiments, quick_params, run_experiments
 
     if args.render_only:
-        from .runner import _selector_summary
+        from .runner import selector_summary
 
         res = load_experiments(Path(args.out) / "experiments.json")
-        res.selector = _selector_summary()  # the selector's sidecar as it is now (nothing of it is re-measured)
+        res.selector = selector_summary()  # the selector's sidecar as it is now (nothing of it is re-measured)
         paths = write_experiments(res, args.out, figures=not args.no_figures)
         print(f"rewrote {len(paths)} files from {Path(args.out) / 'experiments.json'}; index: {paths['index']}")
         return 0
@@ -101,8 +100,3 @@ def register(subparsers: Any) -> None:
     p.add_argument("--progress", action="store_true", help="show the progress bar even when stderr is not a terminal")
     p.set_defaults(func=_cmd_experiments)
 
-
-if __name__ == "__main__":  # pragma: no cover
-    from ..cli import main
-
-    sys.exit(main(["experiments", *sys.argv[1:]]))

@@ -152,7 +152,7 @@ def _selector_eval(doc: dict[str, Any]) -> dict[str, Any]:
 
 
 def _selector_line(doc: dict[str, Any]) -> str:
-    """The held-out comparison in the selector's sidecar (``graspkit.strategy.train_selector``), in %."""
+    """The held-out comparison in the selector's sidecar (``graspkit.training.selector``), in %."""
     ev = _selector_eval(doc)
     parts = []
     for key, name in (("selector_first_choice", "selector"), ("table_4_7_first_choice", "Table 4.7"),

@@ -16,7 +16,6 @@ Thesis chapter 4 (sections 4.1.1-4.1.4, Tables 4.1-4.7, Figures 4.2-4.8), sectio
 
 from __future__ import annotations
 
-import importlib
 import json
 import logging
 import time
@@ -79,7 +78,7 @@ class ExperimentParams:
     compare_items : tuple of str, optional
         Items of the AGILE-vs-HAF comparison; default: Table 4.1's Pincher items plus HAF's Table 4.7 items.
     clutter : bool
-        Include the clutter and stow results if :mod:`graspkit.strategy.stow` exists.
+        Include the clutter and stow results (:mod:`graspkit.experiments.clutter_stow`).
     clutter_items, clutter_rounds : int
         Items per tote and totes per policy of the clutter-removal protocol.
     stow_runs : int
@@ -382,7 +381,7 @@ def combine_strategies(order: Mapping[str, Sequence[str]], outcomes: Mapping[str
 
 # --------------------------------------------------------------------------- Table 4.1 oracle
 def _oracle_poses(seg: np.ndarray, scene: Any, world: Any, gripper: str, n: int, g: np.random.Generator) -> np.ndarray:
-    from ..evaluate.training import sample_hand_candidates, sample_topdown_candidates, topdown_heights, topdown_poses
+    from ..training.data import sample_hand_candidates, sample_topdown_candidates, topdown_heights, topdown_poses
 
     if gripper == "vacuum":
         hands = sample_hand_candidates(seg, n, g, gripper="vacuum", max_tilt_deg=45.0, depth_range=(-0.003, 0.003))
@@ -406,7 +405,7 @@ def oracle_item(item: str, gripper: str, *, placements: int = 6, candidates: int
     are scored with the outcome model, without robot imprecision (the thesis's test was hand-guided):
 
     * vacuum: cups against the surface normal (tilt up to 45 deg) and straight down on visible points;
-    * Pincher: 6-DoF hands around surface normals (:func:`~graspkit.evaluate.sample_hand_candidates`)
+    * Pincher: 6-DoF hands around surface normals (:func:`~graspkit.training.data.sample_hand_candidates`)
       and top-down hands on HAF's roll grid at a random bite of 0.5-4 cm below the top under the hand.
 
     Parameters
@@ -431,7 +430,7 @@ def oracle_item(item: str, gripper: str, *, placements: int = 6, candidates: int
     Thesis section 4.1.1 (the preliminary object-to-gripper matching) and Table 4.1.
     """
     from ..evaluate import reasons as R
-    from ..evaluate.training import outcome_batch, scene_world
+    from ..training.data import outcome_batch, scene_world
     from ..planners import as_rng
     from ..scene import make_scene, render, segment
 
@@ -474,7 +473,8 @@ def oracle_item(item: str, gripper: str, *, placements: int = 6, candidates: int
 
 
 # --------------------------------------------------------------------------- selector, clutter, stow
-def _selector_summary() -> dict[str, Any]:
+def selector_summary() -> dict[str, Any]:
+    """The shipped selector's sidecar (``graspkit/data/selector.json``), or why it is absent."""
     from importlib import resources
 
     base = resources.files("graspkit") / "data"
@@ -486,52 +486,6 @@ def _selector_summary() -> dict[str, Any]:
     except (OSError, json.JSONDecodeError) as exc:
         return {"present": False, "why": f"selector.json unreadable: {exc}"}
     return {"present": True, "sidecar": doc}
-
-
-def _clutter_and_stow(p: ExperimentParams, bar: Any = None) -> dict[str, Any]:
-    """Tote clearing (:func:`graspkit.strategy.stow.clear_tote`) and the stow task
-    (:func:`graspkit.strategy.stow.stow_task`) for every policy of
-    :func:`graspkit.strategy.stow.default_policies`, if that module exists in this checkout."""
-    try:
-        S = importlib.import_module("graspkit.strategy.stow")
-    except ImportError as exc:
-        why = f"graspkit.strategy.stow is not in this checkout ({exc})"
-        return {"clutter": {"present": False, "why": why}, "stow": {"present": False, "why": why}}
-    missing = [n for n in ("default_policies", "clear_tote", "stow_task", "clutter_markdown", "stow_markdown")
-               if not callable(getattr(S, n, None))]
-    if missing:
-        why = f"graspkit.strategy.stow has no {missing}"
-        return {"clutter": {"present": False, "why": why}, "stow": {"present": False, "why": why}}
-    policies = S.default_policies()
-    out: dict[str, Any] = {}
-    t0 = time.perf_counter()
-    cl = []
-    for pol in policies:
-        if bar is not None:
-            bar.set_postfix_str(f"clutter: {getattr(pol, 'name', pol)}")
-        cl.append(S.clear_tote(pol, p.clutter_items, rounds=p.clutter_rounds, rng=p.seed))
-        if bar is not None:
-            bar.update(1)
-    out["clutter"] = {"present": True, "function": "graspkit.strategy.stow.clear_tote",
-                      "doc": f"VGN's clutter-removal protocol: {p.clutter_rounds} totes of {p.clutter_items} items "
-                             "per policy, a round ends when the tote is empty, no grasp is found or two attempts "
-                             "fail in a row",
-                      "markdown": S.clutter_markdown(cl), "result": [c.summary() for c in cl],
-                      "wall_s": time.perf_counter() - t0}
-    t0 = time.perf_counter()
-    st = []
-    for pol in policies:
-        if bar is not None:
-            bar.set_postfix_str(f"stow: {getattr(pol, 'name', pol)}")
-        st.append(S.stow_task(pol, runs=p.stow_runs, rng=p.seed))
-        if bar is not None:
-            bar.update(1)
-    out["stow"] = {"present": True, "function": "graspkit.strategy.stow.stow_task",
-                   "doc": f"ARC'17 stow task: {p.stow_runs} run(s) of 20 jumbled items, 15 minutes of robot time "
-                          "(measured planning time + the module's motion model)",
-                   "markdown": S.stow_markdown(st), "result": [r.summary() for r in st],
-                   "wall_s": time.perf_counter() - t0}
-    return out
 
 
 # --------------------------------------------------------------------------- the run
@@ -652,11 +606,13 @@ def run_experiments(params: ExperimentParams | None = None, *, progress: bool | 
     outcomes = {lab: {it: [r.success for r in tr.records if r.item == it] for it in tr.items}
                 for lab, tr in res.trials.items()}
     res.combined = combine_strategies(order, outcomes, tries=2)
-    res.selector = _selector_summary()
+    res.selector = selector_summary()
     if p.clutter and "clutter" in p.stages:
+        from .clutter_stow import clutter_and_stow
+
         t0 = time.perf_counter()
         with tqdm(total=None, disable=not progress, desc="clutter and stow", unit="policy") as bar2:
-            res.clutter = _clutter_and_stow(p, bar2)
+            res.clutter = clutter_and_stow(p, bar2)
         res.stage_s["clutter_stow"] = time.perf_counter() - t0
     elif p.quick:
         res.clutter = {"skipped": "quick mode (clutter and stow are not run)"}

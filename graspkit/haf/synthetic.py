@@ -1,7 +1,7 @@
 """Top-view clouds of boxes and cylinders on a table, with known geometry.
 
 Used by the HAF tests (bars and boxes of known width) and as a label-free source of training
-windows with the geometric labels of :func:`graspkit.haf.train.geometric_labels`.  A scene is a
+windows with the geometric labels of :func:`graspkit.training.haf_windows.geometric_labels`.  A scene is a
 height field sampled on a fine grid, as a camera straight above would see it, plus Gaussian
 depth noise; the table is z = 0.
 

@@ -8,7 +8,7 @@
    shoulder than the links allow; such a grasp is reported as a W1 dead zone when its roll is in
    the dead zone, else as "no IK" (no solution can exist);
 2. **W1 dead zone** (thesis mount): a near-vertical grasp whose roll on the W1 dial
-   (:func:`~graspkit.robot.roll.tool_roll`) lies deep inside Table 3.3's dead zone;
+   (:func:`~graspkit.robot.dial.tool_roll`) lies deep inside Table 3.3's dead zone;
 3. **no IK**: neither the grasp nor its pre-grasp (10 cm back along the approach) solves with
    the damped-least-squares IK, from the tuck-arms seed, library seeds near the target, the
    last solution found, the untucked seed and random seeds.  A failure whose roll is in the dead zone (no margin) is reported as
@@ -39,7 +39,7 @@ from .baxter import BaxterArm, check_arm, default_mount, load_arm
 from .comfort import comfort_score
 from .ik import IKParams, _dls, pregrasp_pose, seed_order
 from .limits import DEFAULT_LIMITS, WristLimits, w1_in_dead_zone
-from .roll import tool_roll
+from .dial import tool_roll
 
 __all__ = ["REJECT_REASONS", "ReachParams", "workspace_mask", "dead_zone_mask", "filter_reachable", "reach_report"]
 

@@ -19,7 +19,7 @@ import numpy as np
 import trimesh
 
 from ..errors import InvalidParameterError, UnknownItemError
-from .meshes import box_mesh, cylinder_mesh, load_model_archive, repair_scan, stable_poses
+from .meshes import box_mesh, cylinder_mesh, load_mesh, load_model_archive, repair_scan, stable_poses
 
 __all__ = [
     "ItemSpec",
@@ -321,9 +321,7 @@ def register_item(
     if repair:
         mesh = repair_scan(mesh_or_path, model="solid")
     else:
-        from .meshes import _load_raw
-
-        mesh = _load_raw(mesh_or_path)
+        mesh = load_mesh(mesh_or_path)
         mesh.merge_vertices()
         mesh.update_faces(mesh.nondegenerate_faces())
         mesh.remove_unreferenced_vertices()

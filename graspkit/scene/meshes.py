@@ -14,7 +14,7 @@ made usable by :func:`repair_scan`:
 
 The processed meshes and the stable poses of all 40 items are shipped in
 ``graspkit/data/arc2017_models.npz`` (installed users have no ``../shared/data``);
-``python -m graspkit.scene.meshes SHARED_DATA_DIR [OUT.npz]`` rebuilds it (deterministic).
+``python -m graspkit.scene.archive SHARED_DATA_DIR [OUT.npz]`` rebuilds it (deterministic).
 
 References
 ----------
@@ -23,8 +23,6 @@ Thesis section 4.1 (the ARC'17 items); docs/scenes.md (item models).
 
 from __future__ import annotations
 
-import argparse
-import json
 import warnings
 from pathlib import Path
 from typing import Any, Sequence
@@ -44,7 +42,7 @@ __all__ = [
     "cylinder_mesh",
     "stable_poses",
     "load_model_archive",
-    "build_model_archive",
+    "load_mesh",
     "MODEL_ARCHIVE",
 ]
 
@@ -60,7 +58,7 @@ ISO_LEVEL = 0.76
 CYLINDER_SECTIONS = 32
 
 
-def _load_raw(mesh_or_path: Any) -> trimesh.Trimesh:
+def load_mesh(mesh_or_path: Any) -> trimesh.Trimesh:
     """A Trimesh from a path or a trimesh object, vertices and faces only (colours, NaN normals dropped)."""
     if isinstance(mesh_or_path, trimesh.Trimesh):
         src = mesh_or_path
@@ -92,7 +90,7 @@ def clean_scan(mesh_or_path: Any) -> trimesh.Trimesh:
     trimesh.Trimesh
         The cleaned surface (still open; see :func:`solidify`).
     """
-    raw = _load_raw(mesh_or_path)
+    raw = load_mesh(mesh_or_path)
     v = np.asarray(raw.vertices, float)
     f = np.asarray(raw.faces)
     good_v = np.isfinite(v).all(axis=1)
@@ -354,68 +352,3 @@ def load_model_archive(path: Path | str = MODEL_ARCHIVE) -> tuple[dict[str, trim
             elif part == "poses":
                 poses[name] = (data[key].astype(np.float64), data[f"{name}/pose_probs"].astype(np.float64))
     return scans, poses
-
-
-def build_model_archive(shared_data: Path | str, out_path: Path | str = MODEL_ARCHIVE) -> dict[str, Any]:
-    """Repair every scanned catalog item from ``shared_data``, compute all stable poses, write the archive.
-
-    Parameters
-    ----------
-    shared_data : Path
-        The ``shared/data`` folder (with ``arc2017_items/meshes``).
-    out_path : Path
-        Where to write the ``.npz``.
-
-    Returns
-    -------
-    dict
-        Per item: model, faces, volume (m^3) and number of stable poses, for the record.
-    """
-    from .catalog import load_catalog
-
-    shared_data = Path(shared_data)
-    arrays: dict[str, np.ndarray] = {}
-    info: dict[str, Any] = {}
-    for name, spec in sorted(load_catalog(include_registered=False).items()):
-        if spec.mesh_path is not None:
-            scan = repair_scan(shared_data / spec.mesh_path, dimensions_m=spec.scan_dimensions_m, model=spec.scan_model)
-            arrays[f"{name}/vertices"] = scan.vertices.astype(np.float32)
-            arrays[f"{name}/faces"] = scan.faces.astype(np.int32)
-        if spec.shape == "mesh":
-            # poses of exactly the model that is loaded back (float32 vertices)
-            mesh = trimesh.Trimesh(arrays[f"{name}/vertices"].astype(np.float64), arrays[f"{name}/faces"], process=False)
-        elif spec.shape == "cylinder":
-            mesh = cylinder_mesh(spec.dimensions_m)
-        else:
-            mesh = box_mesh(spec.dimensions_m)
-        tfs, probs = stable_poses(mesh)
-        arrays[f"{name}/poses"] = tfs
-        arrays[f"{name}/pose_probs"] = probs
-        info[name] = {
-            "shape": spec.shape,
-            "model": spec.scan_model,
-            "faces": int(len(mesh.faces)),
-            "volume_m3": float(mesh.volume),
-            "stable_poses": int(len(probs)),
-        }
-    from ..cloud.io import atomic_savez
-
-    atomic_savez(out_path, **arrays)
-    return info
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Command line: rebuild the repaired-scan archive from the shared data folder."""
-    parser = argparse.ArgumentParser(prog="python -m graspkit.scene.meshes", description=main.__doc__)
-    parser.add_argument("shared_data", help="the shared/data folder with arc2017_items/")
-    parser.add_argument("out", nargs="?", default=str(MODEL_ARCHIVE), help="output .npz")
-    args = parser.parse_args(argv)
-    info = build_model_archive(args.shared_data, args.out)
-    import sys
-
-    sys.stdout.write(json.dumps(info, indent=1) + "\n")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import trimesh
@@ -175,6 +175,19 @@ class Scene:
             mesh.metadata["name"] = spec.name
             items.append(SceneItem(spec.name, spec, mesh, pose, int(rec["label"])))
         return cls(items, tote)
+
+    def cached(self, key: str, build: Callable[[], Any]) -> Any:
+        """A value derived from this scene's geometry, built once by ``build()`` and kept with it.
+
+        For engines built on :meth:`combined` (e.g. a ray engine) that several steps reuse.  Safe
+        from several threads: ``build`` runs outside the scene's lock, the first value stored wins.
+        """
+        with self._lock:
+            if key in self._cache:
+                return self._cache[key]
+        value = build()
+        with self._lock:
+            return self._cache.setdefault(key, value)
 
     def tote_mesh(self) -> trimesh.Trimesh:
         """The tote geometry (cached)."""

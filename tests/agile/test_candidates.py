@@ -59,13 +59,14 @@ def test_cylinder_hands_are_antipodal(handle_cylinder) -> None:
 
 def test_box_faces_give_no_antipodal_pincher_hand() -> None:
     pts, nrm = box_cloud(0.10, 0.003)
-    hands, _ = _hands(pts, nrm, PINCHER, n=300)
-    # fingers cannot straddle a 10 cm face: any hand sits on an edge or a corner...
-    if len(hands):
-        dist_to_edge = np.sort(np.abs(np.abs(hands.positions) - 0.05), axis=1)[:, 1]
-        assert np.all(dist_to_edge < PINCHER.max_opening)
-        # ... where the faces meet at 90 degrees and no friction cone of 20 degrees is met on both sides
-        assert not np.any(antipodal_labels(hands) == FULL_ANTIPODAL)
+    hands, frames = _hands(pts, nrm, PINCHER, n=300)
+    # the search runs on the faces and finds hands (this seed: dozens), so the checks below bite
+    assert frames.valid.sum() == 300 and len(hands) >= 10
+    # fingers cannot straddle a 10 cm face: every hand sits on an edge or a corner...
+    dist_to_edge = np.sort(np.abs(np.abs(hands.positions) - 0.05), axis=1)[:, 1]
+    assert np.all(dist_to_edge < PINCHER.max_opening)
+    # ... where the faces meet at 90 degrees and no friction cone of 20 degrees is met on both sides
+    assert not np.any(antipodal_labels(hands) == FULL_ANTIPODAL)
 
 
 def test_orientation_and_placement_counts() -> None:

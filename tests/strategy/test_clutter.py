@@ -131,7 +131,7 @@ def test_bad_parameters_raise() -> None:
 
 def test_rendered_tote_grasps_cover_several_items() -> None:
     from graspkit.scene import make_scene, render
-    from graspkit.strategy.stow import touched_item
+    from graspkit.experiments.pick_step import touched_item
 
     scene = make_scene(["expo_eraser", "crayons", "composition_book"], rng=3, clutter=True)
     frame = render(scene, rng=3)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from graspkit.haf.analysis import oracle_ceiling
+from graspkit.training.haf_analysis import oracle_ceiling
 
 
 def test_oracle_ceiling_on_one_scene() -> None:

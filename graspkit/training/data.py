@@ -29,8 +29,8 @@ from ..errors import InvalidParameterError
 from ..grippers import GripperSpec, get_gripper
 from ..planners import as_rng
 from ..transforms import frame_from_approach, pose_from_rt
-from .outcome import OutcomeBatch, OutcomeParams, evaluate_poses
-from .world import ITEM, World, make_world
+from ..evaluate.outcome import OutcomeBatch, OutcomeParams, evaluate_poses
+from ..evaluate.world import ITEM, World, make_world
 
 __all__ = [
     "TrainingScene", "sample_scenes", "scene_world", "label_grasps", "outcome_batch", "topdown_poses",
@@ -102,7 +102,7 @@ def sample_scenes(
         ``(scene, render, segment, item_index)``.
     """
     from ..scene import make_scene, render, segment
-    from .trials import resolve_items
+    from ..evaluate.trials import resolve_items
 
     if not isinstance(n, (int, np.integer)) or n < 0:
         raise InvalidParameterError(f"n must be a non-negative integer, got {n!r}")

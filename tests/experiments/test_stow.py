@@ -11,8 +11,10 @@ from graspkit.errors import InvalidParameterError
 from graspkit.evaluate import ImprecisionParams
 from graspkit.scene import make_scene, render
 from graspkit.strategy import Picker
-from graspkit.strategy.stow import (CloudPolicy, MotionModel, PickerPolicy, clear_tote, clutter_markdown,
-                                    draw_items, stow_markdown, stow_task, touched_item)
+from graspkit.experiments.clear_tote import clear_tote, clutter_markdown
+from graspkit.experiments.pick_step import draw_items, touched_item
+from graspkit.experiments.policies import CloudPolicy, PickerPolicy
+from graspkit.experiments.stow import MotionModel, stow_markdown, stow_task
 
 
 def test_touched_item_finds_the_item_under_a_top_down_pose() -> None:
@@ -107,7 +109,7 @@ def test_draw_items_excludes_table_4_6_items() -> None:
 
 
 def test_report_of_both_experiments_is_markdown_and_json() -> None:
-    from graspkit.strategy.stow import run_clutter_stow
+    from graspkit.experiments.clutter_stow import run_clutter_stow
 
     rep = run_clutter_stow(policies=[CloudPolicy("clutter", "vacuum")], clutter_items=2, clutter_rounds=1,
                            stow_items=2, stow_runs=1, time_budget_s=30.0, seed=1)

@@ -18,9 +18,9 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..grippers import GripperSpec, get_gripper
-from .detect import cell_poses, evaluated_windows, grasp_heights, rank_cells, smooth_values
-from .grid import height_grids
-from .params import HAFDetectParams, HAFGridParams
+from ..haf.detect import cell_poses, evaluated_windows, grasp_heights, rank_cells, smooth_values
+from ..haf.grid import height_grids
+from ..haf.params import HAFDetectParams, HAFGridParams
 
 __all__ = ["oracle_ceiling"]
 
@@ -48,7 +48,7 @@ def oracle_ceiling(items: Sequence[str], gripper: str | GripperSpec = "pincher",
         Per item: ``success`` (mean over scenes, a scene without any good window counts 0),
         ``nominal`` (share of scenes with at least one good window), ``per_scene`` rates.
     """
-    from ..evaluate.training import label_grasps, sample_scenes, scene_world
+    from .data import label_grasps, sample_scenes, scene_world
     from ..evaluate.trials import ImprecisionParams, perturb_poses
     from ..planners import as_rng
 

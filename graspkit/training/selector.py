@@ -24,9 +24,9 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ..errors import GraspkitError, InvalidParameterError
-from .features import FEATURE_NAMES, segment_features
-from .selector import SELECTOR_STRATEGIES, LearnedSelector, SelectorModel, strategy_key
-from .table import Strategy, StrategyTable
+from ..strategy.features import FEATURE_NAMES, segment_features
+from ..strategy.selector import SELECTOR_STRATEGIES, LearnedSelector, SelectorModel, strategy_key
+from ..strategy.table import Strategy, StrategyTable
 
 __all__ = ["SelectorData", "collect_selector_data", "evaluate_selector", "train_selector"]
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from graspkit.errors import InvalidParameterError
-from graspkit.evaluate import (
-    grasp_outcome,
+from graspkit.evaluate import grasp_outcome
+from graspkit.training.data import (
     height_grid,
     label_grasps,
     label_topdown,

@@ -35,11 +35,11 @@ import numpy as np
 from ..errors import InvalidParameterError
 from ..grippers import get_gripper
 from ..planners import as_rng
-from .antipodal import FULL_ANTIPODAL, NOT_ANTIPODAL
-from .classifier import AgileClassifier, binary_scores
-from .descriptors import hand_descriptors
-from .detect import find_hands
-from .params import DescriptorParams, DetectParams
+from ..agile.antipodal import FULL_ANTIPODAL, NOT_ANTIPODAL
+from ..agile.classifier import AgileClassifier, binary_scores
+from ..agile.descriptors import hand_descriptors
+from ..agile.detect import find_hands
+from ..agile.params import DescriptorParams, DetectParams
 
 __all__ = ["look_at", "training_clouds", "hand_dataset", "train_agile"]
 
@@ -226,7 +226,7 @@ def train_agile(
         info = {
             "command": f"graspkit train agile --seed {seed} --scenes {n_scenes} --grippers {' '.join(grippers)}",
             "gripper": spec.name, "opening_m": spec.max_opening, "seed": seed,
-            "data": {"source": "rendered scenes (graspkit.agile.train.training_clouds: 1-3 ARC'17 items on a "
+            "data": {"source": "rendered scenes (graspkit.training.agile.training_clouds: 1-3 ARC'17 items on a "
                                "floor, four SR300 views 45 deg up around the target, sensor noise, "
                                "segmentation leakage)",
                      "labels": "antipodal (graspkit.agile.antipodal): full = positive, none = negative, "

@@ -1,4 +1,4 @@
-"""Tests of graspkit.haf.train: labelled windows, geometric labels, the training command."""
+"""Tests of graspkit.training.haf: labelled windows, geometric labels, the training command."""
 
 from __future__ import annotations
 
@@ -14,7 +14,8 @@ from graspkit.haf.features import FeatureSet, default_features
 from graspkit.haf.grid import height_grids
 from graspkit.haf.params import HAFGridParams
 from graspkit.haf.synthetic import box, height_field_cloud
-from graspkit.haf.train import collect_windows, geometric_labels, synthetic_episodes, top1_precision, train_haf
+from graspkit.training.haf import top1_precision, train_haf
+from graspkit.training.haf_windows import collect_windows, geometric_labels, synthetic_episodes
 
 
 def _labels_at(pts: np.ndarray, gripper, roll_deg: float, xy=(0.0, 0.0)) -> bool:

@@ -8,7 +8,7 @@ import numpy as np
 
 from graspkit.cli import main
 from graspkit.strategy.selector import LearnedSelector
-from graspkit.strategy.train_selector import SelectorData, collect_selector_data, evaluate_selector, train_selector
+from graspkit.training.selector import SelectorData, collect_selector_data, evaluate_selector, train_selector
 
 
 def test_collect_is_deterministic_and_labels_make_sense() -> None:
