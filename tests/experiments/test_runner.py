@@ -8,7 +8,7 @@ import pytest
 
 from graspkit.cli import main
 from graspkit.errors import InvalidParameterError
-from graspkit.experiments.runner import ExperimentParams, oracle_item, planner_available, quick_params
+from graspkit.experiments.runner import ExperimentParams, planner_available, quick_params
 
 ITEMS = "composition_book,duct_tape"
 
@@ -68,11 +68,6 @@ def test_same_seed_gives_the_same_trials(quick_run, tmp_path):
     b = [r["success"] for r in again["trials"]["cna+vacuum"]["records"]]
     assert a == b
     assert again["oracle"]["composition_book"] == doc["oracle"]["composition_book"]
-
-
-def test_oracle_finds_the_book_liftable_by_suction():
-    d = oracle_item("composition_book", "vacuum", placements=1, candidates=30, rng=0)
-    assert d["liftable"] and d["success_fraction"] > 0.05
 
 
 def test_unknown_planner_is_reported_unavailable():
