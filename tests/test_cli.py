@@ -104,19 +104,21 @@ def test_help_lists_the_registered_methods_and_grippers_without_importing_planne
     import sys
 
     code = ("import sys\nfrom graspkit.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
-            "print('LOADED', sorted(m for m in sys.modules if m.startswith('graspkit.')))")
+            "print('LOADED', sorted(m for m in sys.modules if m.startswith('graspkit.')))\n"
+            "from graspkit._planner_lookup import planner_names\nfrom graspkit.grippers import GRIPPERS\n"
+            "print('NAMES', ','.join(planner_names()))\nprint('GRIPPERS', ','.join(GRIPPERS))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    from graspkit._planner_lookup import planner_names
-    from graspkit.grippers import GRIPPERS
-
-    epilog = out[out.index("methods (default gripper):"):]
-    for name in planner_names():
+    lines = {ln.split(" ", 1)[0]: ln.split(" ", 1)[1] for ln in out.splitlines() if ln.startswith(("LOADED", "NAMES",
+                                                                                                     "GRIPPERS"))}
+    epilog = out[out.index("methods (default gripper):"):out.index("LOADED")]
+    names = lines["NAMES"].split(",")
+    assert {"centroid", "cna", "haf", "agile", "clutter"} <= set(names)
+    for name in names:
         assert name in epilog
-    assert f"grippers: {', '.join(GRIPPERS)}" in out
-    loaded = out[out.index("LOADED"):]
+    assert f"grippers: {', '.join(lines['GRIPPERS'].split(','))}" in epilog
     for heavy in ("graspkit.cna", "graspkit.haf", "graspkit.agile", "graspkit.baseline", "graspkit.evaluate",
                   "graspkit.scene", "graspkit.robot", "graspkit.strategy", "graspkit.training", "graspkit.experiments"):
-        assert f"'{heavy}" not in loaded, f"--help imported {heavy}"
+        assert f"'{heavy}" not in lines["LOADED"], f"--help imported {heavy}"
 
 
 def test_every_lazy_command_registers_what_the_table_promises():

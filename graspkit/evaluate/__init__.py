@@ -28,7 +28,7 @@ __all__ = [
 ]
 
 _LAZY = {
-    "Outcome": ".outcome", "OutcomeBatch": ".outcome", "OutcomeParams": ".outcome",
+    "Outcome": ".outcome", "OutcomeBatch": ".outcome", "OutcomeParams": ".params",
     "evaluate_poses": ".outcome", "grasp_outcome": ".outcome",
     "World": ".world", "make_world": ".world", "REASONS": ".reasons",
     "ImprecisionParams": ".trials", "perturb_poses": ".trials", "isolated_trials": ".trials",

@@ -31,21 +31,18 @@ Thesis sections 3.2.1 (Table 3.1), 4.1.1, 5.2 (CNA with the Pincher on deformabl
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
+from ..grippers import GripperSpec
 from . import reasons as R
+from .params import OutcomeParams
 from .world import ITEM, OTHER, SUPPORT, World
 
-if TYPE_CHECKING:  # pragma: no cover
-    from ..grippers import GripperSpec
-    from .outcome import OutcomeParams
 
 __all__ = ["evaluate_parallel", "finger_samples"]
 
 
-def finger_samples(gripper: "GripperSpec", params: "OutcomeParams") -> dict[str, np.ndarray]:
+def finger_samples(gripper: GripperSpec, params: OutcomeParams) -> dict[str, np.ndarray]:
     """Sample layout of the hand in the tool frame (metres).
 
     Returns
@@ -102,7 +99,7 @@ def _through_item(world: World, origins: np.ndarray, dirs: np.ndarray, dist: np.
     return dist, body
 
 
-def evaluate_parallel(world: World, poses: np.ndarray, gripper: "GripperSpec", params: "OutcomeParams"
+def evaluate_parallel(world: World, poses: np.ndarray, gripper: GripperSpec, params: OutcomeParams
                       ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Outcome codes and numbers of two-finger grasps.
 

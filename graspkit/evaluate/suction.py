@@ -16,21 +16,18 @@ Thesis sections 3.2.1 (Table 3.2), 4.1.1, 4.1.3 and 5.3.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
+from ..grippers import GripperSpec
 from . import reasons as R
+from .params import OutcomeParams
 from .world import ITEM, OTHER, SUPPORT, World
 
-if TYPE_CHECKING:  # pragma: no cover
-    from ..grippers import GripperSpec
-    from .outcome import OutcomeParams
 
 __all__ = ["evaluate_suction", "lip_samples"]
 
 
-def lip_samples(gripper: "GripperSpec", params: "OutcomeParams") -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def lip_samples(gripper: GripperSpec, params: OutcomeParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Sample layout of the cup in the tool's x-y plane.
 
     Returns
@@ -68,7 +65,7 @@ def _weighted_plane(points: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.n
     return c, vecs[..., 0]
 
 
-def evaluate_suction(world: World, poses: np.ndarray, gripper: "GripperSpec", params: "OutcomeParams"
+def evaluate_suction(world: World, poses: np.ndarray, gripper: GripperSpec, params: OutcomeParams
                      ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Outcome codes and numbers of vacuum grasps.
 
