@@ -1,32 +1,23 @@
-"""Isolated-item trials, the report writer and the ``graspkit evaluate`` command."""
+"""Isolated-item trials and the ``graspkit evaluate`` command."""
 
 from __future__ import annotations
-
-import json
 
 import numpy as np
 import pytest
 
 from graspkit.cli import main
 from graspkit.errors import InvalidParameterError, UnknownItemError, UnknownMethodError
-from graspkit.evaluate import ImprecisionParams, TrialResults, isolated_trials, perturb_poses, write_report
+from graspkit.evaluate import ImprecisionParams, isolated_trials, perturb_poses
 from graspkit.evaluate.reasons import GRASP_NOT_FOUND, IMPRECISION, NOT_REACHABLE, REASONS, TEXTURE
-from graspkit.evaluate.reports import load_results, results_markdown
 from graspkit.evaluate.trials import resolve_items, strategy_label
 from graspkit.grasp import Grasps
 from graspkit.transforms import check_pose
 
-ITEMS = ["composition_book", "mesh_cup"]
-
-
-@pytest.fixture(scope="module")
-def centroid_run() -> TrialResults:
-    return isolated_trials("centroid", ITEMS, "vacuum", attempts=2, rng=7, progress=False)
 
 
 def test_end_to_end_centroid_baseline(centroid_run):
     res = centroid_run
-    assert res.items == ITEMS and len(res.records) == 4
+    assert res.items == ["composition_book", "mesh_cup"] and len(res.records) == 4  # the shared centroid_run
     per_item = res.per_item()
     assert per_item["mesh_cup"] == 0.0  # porous: thesis Table 4.6, "unfeasible texture for vacuum"
     assert per_item["composition_book"] == 100.0
@@ -111,26 +102,6 @@ def test_perturbation_statistics():
     ang = np.degrees(np.arccos(np.clip((np.trace(out[:, :3, :3], axis1=1, axis2=2) - 1) / 2, -1, 1)))
     assert ang.mean() == pytest.approx(1.0, rel=0.05)
     assert np.array_equal(perturb_poses(np.eye(4), params, rng=5), perturb_poses(np.eye(4), params, rng=5))
-
-
-def test_results_json_round_trip(centroid_run, tmp_path):
-    back = TrialResults.from_dict(json.loads(centroid_run.to_json()))
-    assert back.per_item() == centroid_run.per_item()
-    assert back.reason_counts() == centroid_run.reason_counts()
-    paths = write_report([centroid_run], tmp_path, figures=False)
-    assert load_results(paths["json"])[0].records == centroid_run.records
-
-
-def test_report_files_and_thesis_columns(centroid_run, tmp_path):
-    cna_like = TrialResults.from_dict({**centroid_run.to_dict(), "planner": "cna"})
-    assert cna_like.label == "CNA with vacuum"
-    md = results_markdown([centroid_run, cna_like])
-    assert f"### {cna_like.label}" in md and f"### {centroid_run.label}" in md and "**Average**" in md
-    paths = write_report([centroid_run, cna_like], tmp_path)
-    for key in ("markdown", "json", "success_per_strategy", "items_per_strategy",
-                "failures_cna_with_vacuum", "success_per_item_centroid_with_vacuum"):
-        assert paths[key].exists() and paths[key].stat().st_size > 1000, key
-    assert paths["success_per_strategy"].read_bytes()[:4] == b"\x89PNG"
 
 
 def test_item_selection():
