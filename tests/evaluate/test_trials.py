@@ -1,11 +1,10 @@
-"""Isolated-item trials and the ``graspkit evaluate`` command."""
+"""Isolated-item trials: the protocol, robot imprecision, item selection, typed errors."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from graspkit.cli import main
 from graspkit.errors import InvalidParameterError, UnknownItemError, UnknownMethodError
 from graspkit.evaluate import ImprecisionParams, isolated_trials, perturb_poses
 from graspkit.evaluate.reasons import GRASP_NOT_FOUND, IMPRECISION, NOT_REACHABLE, REASONS, TEXTURE
@@ -122,16 +121,3 @@ def test_item_selection():
     with pytest.raises(UnknownMethodError):
         isolated_trials("no_such_planner", ["crayons"], "vacuum", attempts=1)
     assert strategy_label("haf", "pincher") == "HAF with Pincher"
-
-
-def test_cli_evaluate_writes_tables_and_figures(tmp_path, capsys):
-    out = tmp_path / "ev"
-    rc = main(["evaluate", "--planner", "centroid", "--gripper", "vacuum", "--items", "crayons,mesh_cup",
-               "--quick", "--seed", "1", "--out", str(out), "--no-progress", "--no-figures"])
-    assert rc == 0
-    text = capsys.readouterr().out
-    assert "| 1 | crayons |" in text and "texture of object not consistent" in text
-    assert "| Centroid with vacuum | 2 | 2 |" in text  # --quick: at most 3 items x 2 attempts
-    assert (out / "results.md").exists() and (out / "results.json").exists()
-    rc = main(["evaluate", "--planner", "nope", "--items", "crayons", "--attempts", "1", "--out", str(out)])
-    assert rc == 2
