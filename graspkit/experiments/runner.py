@@ -16,7 +16,6 @@ Thesis chapter 4 (sections 4.1.1-4.1.4, Tables 4.1-4.7, Figures 4.2-4.8), sectio
 
 from __future__ import annotations
 
-import importlib
 import json
 import logging
 import time
@@ -28,8 +27,9 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from ..errors import GraspkitError, InvalidParameterError
+from .oracle import oracle_item
 
-__all__ = ["ExperimentParams", "ExperimentResults", "quick_params", "run_experiments", "oracle_item", "load_experiments",
+__all__ = ["ExperimentParams", "ExperimentResults", "quick_params", "run_experiments", "load_experiments",
            "merge_results", "STAGES",
            "planner_available", "strategy_items", "combine_strategies", "QUICK_ITEMS", "STRATEGIES"]
 
@@ -79,7 +79,7 @@ class ExperimentParams:
     compare_items : tuple of str, optional
         Items of the AGILE-vs-HAF comparison; default: Table 4.1's Pincher items plus HAF's Table 4.7 items.
     clutter : bool
-        Include the clutter and stow results if :mod:`graspkit.strategy.stow` exists.
+        Include the clutter and stow results (:mod:`graspkit.experiments.clutter_stow`).
     clutter_items, clutter_rounds : int
         Items per tote and totes per policy of the clutter-removal protocol.
     stow_runs : int
@@ -380,101 +380,9 @@ def combine_strategies(order: Mapping[str, Sequence[str]], outcomes: Mapping[str
     return out
 
 
-# --------------------------------------------------------------------------- Table 4.1 oracle
-def _oracle_poses(seg: np.ndarray, scene: Any, world: Any, gripper: str, n: int, g: np.random.Generator) -> np.ndarray:
-    from ..evaluate.training import sample_hand_candidates, sample_topdown_candidates, topdown_heights, topdown_poses
-
-    if gripper == "vacuum":
-        hands = sample_hand_candidates(seg, n, g, gripper="vacuum", max_tilt_deg=45.0, depth_range=(-0.003, 0.003))
-        pts = seg[g.integers(0, len(seg), n)]
-        top = topdown_poses(pts[:, :2], 0.0, pts[:, 2])
-        return np.concatenate([hands, top])
-    hands = sample_hand_candidates(seg, n, g, gripper=gripper)
-    xy, roll = sample_topdown_candidates(seg, n, g)
-    h = topdown_heights(world, xy, roll, gripper)
-    depth = g.uniform(0.005, 0.04, len(xy))
-    z = np.maximum(np.where(np.isfinite(h), h - depth, 0.004), 0.004)
-    return np.concatenate([hands, topdown_poses(xy, roll, z)])
-
-
-def oracle_item(item: str, gripper: str, *, placements: int = 6, candidates: int = 200, min_fraction: float = 0.5,
-                rng: None | int | np.random.Generator = None) -> dict[str, Any]:
-    """Can ``gripper`` lift ``item`` at all?  A search over grasp poses with the outcome model.
-
-    The item rests in ``placements`` random stable poses, alone in the tote.  On each, a perfect
-    render (no sensor noise, no segmentation leakage) gives its visible surface.  Candidate poses
-    are scored with the outcome model, without robot imprecision (the thesis's test was hand-guided):
-
-    * vacuum: cups against the surface normal (tilt up to 45 deg) and straight down on visible points;
-    * Pincher: 6-DoF hands around surface normals (:func:`~graspkit.evaluate.sample_hand_candidates`)
-      and top-down hands on HAF's roll grid at a random bite of 0.5-4 cm below the top under the hand.
-
-    Parameters
-    ----------
-    item : str
-    gripper : {"vacuum", "pincher"} or any gripper name
-    placements, candidates : int
-        Placements, and candidates per sampler and placement.
-    min_fraction : float
-        Liftable when at least this fraction of placements has a successful pose.
-    rng : None, int or Generator
-
-    Returns
-    -------
-    dict
-        ``liftable``, ``placements``, ``placements_ok``, ``poses``, ``success_fraction`` (successful
-        poses / poses), ``main_failure`` (most frequent reason and detail among failed poses),
-        ``reasons`` (failed poses per thesis category).
-
-    References
-    ----------
-    Thesis section 4.1.1 (the preliminary object-to-gripper matching) and Table 4.1.
-    """
-    from ..evaluate import reasons as R
-    from ..evaluate.training import outcome_batch, scene_world
-    from ..planners import as_rng
-    from ..scene import make_scene, render, segment
-
-    g = as_rng(rng)
-    ok_placements = 0
-    n_poses = 0
-    n_ok = 0
-    codes: dict[int, int] = {}
-    for _ in range(placements):
-        scene = make_scene([item], rng=g)
-        frame = render(scene, noise=None, rng=g)
-        try:
-            seg = np.asarray(segment(frame, scene.items[0].label, leakage_px=0, rng=g).points)
-        except GraspkitError:
-            continue
-        if len(seg) < 10:
-            continue
-        world = scene_world(scene, 0)
-        poses = _oracle_poses(seg, scene, world, gripper, candidates, g)
-        if not len(poses):
-            continue
-        out = outcome_batch(scene, 0, poses, gripper, world=world)
-        s = out.success
-        n_poses += len(s)
-        n_ok += int(s.sum())
-        ok_placements += int(s.any())
-        vals, cnt = np.unique(out.code[~s], return_counts=True)
-        for v, c in zip(vals.tolist(), cnt.tolist()):
-            codes[v] = codes.get(v, 0) + c
-    reasons: dict[str, int] = {}
-    for c, k in codes.items():
-        reasons[R.reason_of(c)] = reasons.get(R.reason_of(c), 0) + k
-    main = ""
-    if codes:
-        top = max(codes, key=codes.get)
-        main = f"{R.reason_of(top)}: {R.short_text(top)}"
-    return {"liftable": ok_placements >= min_fraction * placements and ok_placements > 0,
-            "placements": placements, "placements_ok": ok_placements, "poses": n_poses,
-            "success_fraction": n_ok / n_poses if n_poses else 0.0, "main_failure": main, "reasons": reasons}
-
-
 # --------------------------------------------------------------------------- selector, clutter, stow
-def _selector_summary() -> dict[str, Any]:
+def selector_summary() -> dict[str, Any]:
+    """The shipped selector's sidecar (``graspkit/data/selector.json``), or why it is absent."""
     from importlib import resources
 
     base = resources.files("graspkit") / "data"
@@ -486,52 +394,6 @@ def _selector_summary() -> dict[str, Any]:
     except (OSError, json.JSONDecodeError) as exc:
         return {"present": False, "why": f"selector.json unreadable: {exc}"}
     return {"present": True, "sidecar": doc}
-
-
-def _clutter_and_stow(p: ExperimentParams, bar: Any = None) -> dict[str, Any]:
-    """Tote clearing (:func:`graspkit.strategy.stow.clear_tote`) and the stow task
-    (:func:`graspkit.strategy.stow.stow_task`) for every policy of
-    :func:`graspkit.strategy.stow.default_policies`, if that module exists in this checkout."""
-    try:
-        S = importlib.import_module("graspkit.strategy.stow")
-    except ImportError as exc:
-        why = f"graspkit.strategy.stow is not in this checkout ({exc})"
-        return {"clutter": {"present": False, "why": why}, "stow": {"present": False, "why": why}}
-    missing = [n for n in ("default_policies", "clear_tote", "stow_task", "clutter_markdown", "stow_markdown")
-               if not callable(getattr(S, n, None))]
-    if missing:
-        why = f"graspkit.strategy.stow has no {missing}"
-        return {"clutter": {"present": False, "why": why}, "stow": {"present": False, "why": why}}
-    policies = S.default_policies()
-    out: dict[str, Any] = {}
-    t0 = time.perf_counter()
-    cl = []
-    for pol in policies:
-        if bar is not None:
-            bar.set_postfix_str(f"clutter: {getattr(pol, 'name', pol)}")
-        cl.append(S.clear_tote(pol, p.clutter_items, rounds=p.clutter_rounds, rng=p.seed))
-        if bar is not None:
-            bar.update(1)
-    out["clutter"] = {"present": True, "function": "graspkit.strategy.stow.clear_tote",
-                      "doc": f"VGN's clutter-removal protocol: {p.clutter_rounds} totes of {p.clutter_items} items "
-                             "per policy, a round ends when the tote is empty, no grasp is found or two attempts "
-                             "fail in a row",
-                      "markdown": S.clutter_markdown(cl), "result": [c.summary() for c in cl],
-                      "wall_s": time.perf_counter() - t0}
-    t0 = time.perf_counter()
-    st = []
-    for pol in policies:
-        if bar is not None:
-            bar.set_postfix_str(f"stow: {getattr(pol, 'name', pol)}")
-        st.append(S.stow_task(pol, runs=p.stow_runs, rng=p.seed))
-        if bar is not None:
-            bar.update(1)
-    out["stow"] = {"present": True, "function": "graspkit.strategy.stow.stow_task",
-                   "doc": f"ARC'17 stow task: {p.stow_runs} run(s) of 20 jumbled items, 15 minutes of robot time "
-                          "(measured planning time + the module's motion model)",
-                   "markdown": S.stow_markdown(st), "result": [r.summary() for r in st],
-                   "wall_s": time.perf_counter() - t0}
-    return out
 
 
 # --------------------------------------------------------------------------- the run
@@ -652,11 +514,13 @@ def run_experiments(params: ExperimentParams | None = None, *, progress: bool | 
     outcomes = {lab: {it: [r.success for r in tr.records if r.item == it] for it in tr.items}
                 for lab, tr in res.trials.items()}
     res.combined = combine_strategies(order, outcomes, tries=2)
-    res.selector = _selector_summary()
+    res.selector = selector_summary()
     if p.clutter and "clutter" in p.stages:
+        from .clutter_stow import clutter_and_stow
+
         t0 = time.perf_counter()
         with tqdm(total=None, disable=not progress, desc="clutter and stow", unit="policy") as bar2:
-            res.clutter = _clutter_and_stow(p, bar2)
+            res.clutter = clutter_and_stow(p, bar2)
         res.stage_s["clutter_stow"] = time.perf_counter() - t0
     elif p.quick:
         res.clutter = {"skipped": "quick mode (clutter and stow are not run)"}

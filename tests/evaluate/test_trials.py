@@ -1,32 +1,22 @@
-"""Isolated-item trials, the report writer and the ``graspkit evaluate`` command."""
+"""Isolated-item trials: the protocol, robot imprecision, item selection, typed errors."""
 
 from __future__ import annotations
-
-import json
 
 import numpy as np
 import pytest
 
-from graspkit.cli import main
 from graspkit.errors import InvalidParameterError, UnknownItemError, UnknownMethodError
-from graspkit.evaluate import ImprecisionParams, TrialResults, isolated_trials, perturb_poses, write_report
+from graspkit.evaluate import ImprecisionParams, isolated_trials, perturb_poses
 from graspkit.evaluate.reasons import GRASP_NOT_FOUND, IMPRECISION, NOT_REACHABLE, REASONS, TEXTURE
-from graspkit.evaluate.reports import load_results, results_markdown
 from graspkit.evaluate.trials import resolve_items, strategy_label
 from graspkit.grasp import Grasps
 from graspkit.transforms import check_pose
 
-ITEMS = ["composition_book", "mesh_cup"]
-
-
-@pytest.fixture(scope="module")
-def centroid_run() -> TrialResults:
-    return isolated_trials("centroid", ITEMS, "vacuum", attempts=2, rng=7, progress=False)
 
 
 def test_end_to_end_centroid_baseline(centroid_run):
     res = centroid_run
-    assert res.items == ITEMS and len(res.records) == 4
+    assert res.items == ["composition_book", "mesh_cup"] and len(res.records) == 4  # the shared centroid_run
     per_item = res.per_item()
     assert per_item["mesh_cup"] == 0.0  # porous: thesis Table 4.6, "unfeasible texture for vacuum"
     assert per_item["composition_book"] == 100.0
@@ -113,27 +103,6 @@ def test_perturbation_statistics():
     assert np.array_equal(perturb_poses(np.eye(4), params, rng=5), perturb_poses(np.eye(4), params, rng=5))
 
 
-def test_results_json_round_trip(centroid_run, tmp_path):
-    back = TrialResults.from_dict(json.loads(centroid_run.to_json()))
-    assert back.per_item() == centroid_run.per_item()
-    assert back.reason_counts() == centroid_run.reason_counts()
-    paths = write_report([centroid_run], tmp_path, figures=False)
-    assert load_results(paths["json"])[0].records == centroid_run.records
-
-
-def test_report_files_and_thesis_columns(centroid_run, tmp_path):
-    cna_like = TrialResults.from_dict({**centroid_run.to_dict(), "planner": "cna"})
-    assert cna_like.label == "CNA with vacuum"
-    md = results_markdown([centroid_run, cna_like])
-    assert "| 1 | composition_book | 100 | 100 |" in md  # thesis Table 4.3 beside the simulation
-    assert "92.08" in md and "**Average**" in md
-    paths = write_report([centroid_run, cna_like], tmp_path)
-    for key in ("markdown", "json", "success_per_strategy", "items_per_strategy",
-                "failures_cna_with_vacuum", "success_per_item_centroid_with_vacuum"):
-        assert paths[key].exists() and paths[key].stat().st_size > 1000, key
-    assert paths["success_per_strategy"].read_bytes()[:4] == b"\x89PNG"
-
-
 def test_item_selection():
     assert len(resolve_items("all")) == 40
     vac = resolve_items("compatible", "vacuum")
@@ -152,16 +121,3 @@ def test_item_selection():
     with pytest.raises(UnknownMethodError):
         isolated_trials("no_such_planner", ["crayons"], "vacuum", attempts=1)
     assert strategy_label("haf", "pincher") == "HAF with Pincher"
-
-
-def test_cli_evaluate_writes_tables_and_figures(tmp_path, capsys):
-    out = tmp_path / "ev"
-    rc = main(["evaluate", "--planner", "centroid", "--gripper", "vacuum", "--items", "crayons,mesh_cup",
-               "--quick", "--seed", "1", "--out", str(out), "--no-progress", "--no-figures"])
-    assert rc == 0
-    text = capsys.readouterr().out
-    assert "| 1 | crayons |" in text and "texture of object not consistent" in text
-    assert "| Centroid with vacuum | 2 | 2 |" in text  # --quick: at most 3 items x 2 attempts
-    assert (out / "results.md").exists() and (out / "results.json").exists()
-    rc = main(["evaluate", "--planner", "nope", "--items", "crayons", "--attempts", "1", "--out", str(out)])
-    assert rc == 2
