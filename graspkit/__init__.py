@@ -17,7 +17,7 @@ from . import errors
 from .cloud.types import Cloud, as_points
 from .grasp import Grasp, Grasps
 from .grippers import PINCHER, VACUUM, GripperSpec, get_gripper
-from .planners import available_planners, plan_grasps, register_planner
+from .planners import available_planners, get_planner, plan_grasps, register_planner
 
 __version__ = "0.1.0"
 
@@ -33,11 +33,16 @@ __all__ = [
     "cloud_from_depth",
     "errors",
     "get_gripper",
+    "get_planner",
     "plan_grasps",
     "read_cloud",
     "register_planner",
     "write_cloud",
 ]
+
+# The clutter meta-planner lives above the registry (in graspkit.strategy), so the registry never
+# names it; the package face registers it, lazily, so plan_grasps(..., "clutter") always works.
+register_planner("clutter", "graspkit.strategy.clutter:plan_clutter", default_gripper="pincher")
 
 _LAZY = {
     "read_cloud": "graspkit.cloud.io",

@@ -37,7 +37,7 @@ def plan_centroid(
         Direction against gravity.
     """
     pts = as_points(points)
-    from .planners import check_up
+    from ._validate import check_up
 
     u = check_up(up)
     c = pts.mean(axis=0)

@@ -1,7 +1,8 @@
 """The planner registry and the :func:`plan_grasps` dispatcher.
 
 Planners register by name with a lazy ``"module:function"`` target, so importing graspkit does
-not import any planner.  A planner is called as
+not import any planner.  Planners that live above this layer (the clutter meta-planner in
+:mod:`graspkit.strategy`) are registered by :mod:`graspkit` itself, never named here.  A planner is called as
 ``func(cloud, *, gripper=GripperSpec, up=(3,) unit vector, rng=Generator, **params) -> Grasps``.
 """
 
@@ -12,12 +13,15 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ._validate import as_rng, check_up
 from .cloud.types import PointsLike, as_cloud
 from .errors import InvalidParameterError, UnknownMethodError
 from .grasp import Grasps
 from .grippers import GripperSpec, get_gripper
 
-__all__ = ["plan_grasps", "register_planner", "available_planners", "as_rng", "check_up", "DEFAULT_GRIPPER"]
+# as_rng and check_up live in graspkit._validate; they are re-exported here for old imports.
+__all__ = ["plan_grasps", "register_planner", "get_planner", "available_planners", "as_rng", "check_up",
+           "DEFAULT_GRIPPER"]
 
 # name -> "module:function" (lazy) or a callable
 _REGISTRY: dict[str, str | Callable[..., Grasps]] = {
@@ -25,7 +29,6 @@ _REGISTRY: dict[str, str | Callable[..., Grasps]] = {
     "cna": "graspkit.cna:plan_cna",
     "haf": "graspkit.haf:plan_haf",
     "agile": "graspkit.agile:plan_agile",
-    "clutter": "graspkit.strategy.clutter:plan_clutter",
 }
 
 #: Gripper used when the caller names none, per planner.
@@ -40,7 +43,16 @@ def register_planner(name: str, target: str | Callable[..., Grasps], *, default_
     DEFAULT_GRIPPER.setdefault(name.lower(), default_gripper)
 
 
-def _resolve(name: str) -> Callable[..., Grasps]:
+def get_planner(name: str) -> Callable[..., Grasps]:
+    """The planner function registered under ``name`` (case-insensitive), imported on first use.
+
+    Raises
+    ------
+    UnknownMethodError
+        If ``name`` is not registered, or its module cannot be imported in this installation.
+    """
+    if not isinstance(name, str):
+        raise UnknownMethodError(f"method must be a string, got {type(name).__name__}")
     key = name.lower()
     if key not in _REGISTRY:
         raise UnknownMethodError(f"unknown planning method {name!r}; known: {sorted(_REGISTRY)}")
@@ -60,6 +72,10 @@ def _resolve(name: str) -> Callable[..., Grasps]:
     return func
 
 
+#: Old private name of :func:`get_planner`, kept for existing callers.
+_resolve = get_planner
+
+
 def available_planners() -> list[str]:
     """Names of the planners that can be imported in this installation."""
     names = []
@@ -74,23 +90,6 @@ def available_planners() -> list[str]:
         except ImportError:
             continue
     return names
-
-
-def as_rng(rng: None | int | np.random.Generator) -> np.random.Generator:
-    """Turn ``None``, a seed or a Generator into a Generator (no global random state)."""
-    if isinstance(rng, np.random.Generator):
-        return rng
-    if rng is None or isinstance(rng, (int, np.integer)):
-        return np.random.default_rng(rng)
-    raise InvalidParameterError(f"rng must be None, an int seed or a numpy Generator, got {type(rng).__name__}")
-
-
-def check_up(up: Any) -> np.ndarray:
-    """Validate the ``up`` vector (against gravity) and return it as a unit ``(3,)`` array."""
-    u = np.asarray(up, dtype=np.float64).reshape(-1)
-    if u.shape != (3,) or not np.isfinite(u).all() or np.linalg.norm(u) < 1e-9:
-        raise InvalidParameterError(f"up must be a finite non-zero 3-vector, got {up!r}")
-    return u / np.linalg.norm(u)
 
 
 def plan_grasps(
@@ -124,9 +123,7 @@ def plan_grasps(
     Grasps
         Best first.  Empty, with ``info["reason"]``, when nothing was found.
     """
-    if not isinstance(method, str):
-        raise UnknownMethodError(f"method must be a string, got {type(method).__name__}")
-    func = _resolve(method)
+    func = get_planner(method)
     spec = get_gripper(gripper if gripper is not None else DEFAULT_GRIPPER.get(method.lower(), "pincher"))
     cloud = as_cloud(points)
     return func(cloud, gripper=spec, up=check_up(up), rng=as_rng(rng), **params)

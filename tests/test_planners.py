@@ -74,3 +74,21 @@ def test_grippers() -> None:
         GripperSpec(name="bad", kind="parallel", max_opening=0.0)
     custom = PINCHER.with_(max_opening=0.05, name="pincher5")
     assert custom.max_opening == 0.05 and custom.outer_width == pytest.approx(0.07)
+
+
+def test_get_planner_is_public_and_clutter_registered_without_importing_strategy():
+    code = ("import sys, graspkit; from graspkit.planners import get_planner, _resolve; "
+            "assert 'graspkit.strategy' not in sys.modules; "
+            "assert 'clutter' in graspkit.available_planners(); "
+            "f = get_planner('CLUTTER'); assert f.__name__ == 'plan_clutter'; "
+            "assert _resolve is get_planner")
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_registry_module_does_not_name_strategy():
+    import inspect
+
+    import graspkit.planners
+
+    source = inspect.getsource(graspkit.planners)
+    assert "strategy.clutter" not in source and "plan_clutter" not in source

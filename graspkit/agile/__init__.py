@@ -74,7 +74,7 @@ def run_agile(
 
     Parameters are those of :func:`plan_agile`.
     """
-    from ..planners import as_rng
+    from .._validate import as_rng
 
     spec = get_gripper(gripper)
     if spec.kind != "parallel":
@@ -90,7 +90,7 @@ def run_agile(
                                                                      "orientations")):
         dsp = m.descriptor
     c = as_cloud(cloud, name="points")
-    from ..planners import check_up
+    from .._validate import check_up
 
     upv = check_up(up)
     return detect(c, spec, m, up=upv, rng=as_rng(rng), frame_params=fp, candidate_params=cp, antipodal_params=ap,

@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Any
 
+from .._validate import check_int, check_positive
 from ..errors import InvalidParameterError
 
 __all__ = ["FrameParams", "CandidateParams", "AntipodalParams", "DescriptorParams", "HandleParams",
@@ -23,15 +24,11 @@ __all__ = ["FrameParams", "CandidateParams", "AntipodalParams", "DescriptorParam
 
 def _positive(obj: Any, *names: str) -> None:
     for n in names:
-        v = getattr(obj, n)
-        if not (isinstance(v, (int, float)) and v > 0):
-            raise InvalidParameterError(f"{type(obj).__name__}.{n} must be > 0, got {v!r}")
+        check_positive(f"{type(obj).__name__}.{n}", getattr(obj, n))
 
 
 def _int_at_least(obj: Any, name: str, lo: int) -> None:
-    v = getattr(obj, name)
-    if not isinstance(v, int) or isinstance(v, bool) or v < lo:
-        raise InvalidParameterError(f"{type(obj).__name__}.{name} must be an integer >= {lo}, got {v!r}")
+    check_int(f"{type(obj).__name__}.{name}", getattr(obj, name), lo)
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,7 @@ import numpy as np
 
 from ..errors import InvalidParameterError
 from ..grippers import get_gripper
-from ..planners import as_rng
+from .._validate import as_rng
 from .antipodal import FULL_ANTIPODAL, NOT_ANTIPODAL
 from .classifier import AgileClassifier, binary_scores
 from .descriptors import hand_descriptors

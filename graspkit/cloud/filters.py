@@ -26,6 +26,7 @@ try:  # k-nearest-neighbour queries: pykdtree (OpenMP) when installed, else scip
 except ImportError:  # pragma: no cover - pykdtree is a runtime dependency; the fallback is tested
     _PyKDTree = None
 
+from .._validate import check_int, check_positive
 from ..errors import InvalidCloudError, InvalidParameterError
 from .types import MM_WARN_THRESHOLD_M, Cloud, PointsLike, _check_array, _raw_array, as_points
 
@@ -71,8 +72,8 @@ class VoxelGridParams:
     min_points_per_voxel: int = 1
 
     def __post_init__(self) -> None:
-        _check_positive("leaf_size", self.leaf_size, "m")
-        _check_int("min_points_per_voxel", self.min_points_per_voxel, 1)
+        check_positive("leaf_size", self.leaf_size, "m")
+        check_int("min_points_per_voxel", self.min_points_per_voxel, 1)
 
 
 class VoxelResult(NamedTuple):
@@ -101,28 +102,6 @@ class VoxelResult(NamedTuple):
     def to_cloud(self) -> Cloud:
         """The downsampled cloud with its averaged fields."""
         return Cloud(self.points, dict(self.fields))
-
-
-# -- validation helpers (shared with graspkit.cloud.normals) ---------------------------------------
-def _check_positive(name: str, value: float, unit: str = "") -> float:
-    """Return ``value`` as a float if it is finite and > 0, else raise InvalidParameterError."""
-    try:
-        val = float(value)
-    except (TypeError, ValueError):
-        raise InvalidParameterError(f"{name} must be a positive number, got {value!r}") from None
-    if not np.isfinite(val) or val <= 0:
-        unit = f" {unit}" if unit else ""
-        raise InvalidParameterError(f"{name} must be finite and > 0{unit}, got {value!r}")
-    return val
-
-
-def _check_int(name: str, value: int, lo: int) -> int:
-    """Return ``value`` as an int if it is an integer >= ``lo``, else raise."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise InvalidParameterError(f"{name} must be an integer >= {lo}, got {value!r}")
-    if value < lo:
-        raise InvalidParameterError(f"{name} must be an integer >= {lo}, got {value!r}")
-    return int(value)
 
 
 def _prepare(points: PointsLike, name: str = "points", min_points: int = 1):
@@ -463,8 +442,8 @@ def voxel_grid(
     Thesis section 3.1.3, CNA step 1 (voxel-grid downsampling to the centroid of each voxel);
     PCL ``pcl::VoxelGrid``.
     """
-    leaf = _check_positive("leaf_size", leaf_size, "m")
-    min_pts = _check_int("min_points_per_voxel", min_points_per_voxel, 1)
+    leaf = check_positive("leaf_size", leaf_size, "m")
+    min_pts = check_int("min_points_per_voxel", min_points_per_voxel, 1)
     raw, mask, pts = _prepare(points)
     field_arrays = _resolve_fields(points, fields, len(raw))
 
@@ -555,7 +534,7 @@ def statistical_outlier_removal(points: PointsLike, k: int = 20, std_ratio: floa
     PCL ``pcl::StatisticalOutlierRemoval`` (Rusu et al. 2008), used to clean sensor clouds
     before the planners of thesis chapter 3.
     """
-    k = _check_int("k", k, 1)
+    k = check_int("k", k, 1)
     try:
         ratio = float(std_ratio)
     except (TypeError, ValueError):
@@ -593,8 +572,8 @@ def radius_outlier_removal(points: PointsLike, radius: float, min_neighbors: int
     ----------
     PCL ``pcl::RadiusOutlierRemoval``; thesis chapter 3 (cleaning clouds before planning).
     """
-    r = _check_positive("radius", radius, "m")
-    min_nb = _check_int("min_neighbors", min_neighbors, 0)
+    r = check_positive("radius", radius, "m")
+    min_nb = check_int("min_neighbors", min_neighbors, 0)
     _, mask, pts = _prepare(points)
     counts = cKDTree(pts).query_ball_point(pts, r, workers=-1, return_length=True)
     return _expand_mask(np.asarray(counts) - 1 >= min_nb, mask)

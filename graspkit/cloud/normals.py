@@ -26,7 +26,8 @@ from scipy.sparse import coo_matrix
 from scipy.spatial import cKDTree
 
 from ..errors import InvalidParameterError
-from .filters import _check_int, _check_positive, _knn, _prepare
+from .._validate import check_int, check_positive
+from .filters import _knn, _prepare
 from .types import PointsLike, _check_array, _raw_array
 
 __all__ = ["NormalParams", "estimate_normals", "orient_normals"]
@@ -76,11 +77,11 @@ class NormalParams:
 
 
 def _check_params(k: int, radius: float | None, max_nn: int | None) -> None:
-    _check_int("k", k, MIN_NEIGHBOURS)
+    check_int("k", k, MIN_NEIGHBOURS)
     if radius is not None:
-        _check_positive("radius", radius, "m")
+        check_positive("radius", radius, "m")
     if max_nn is not None:
-        _check_int("max_nn", max_nn, MIN_NEIGHBOURS)
+        check_int("max_nn", max_nn, MIN_NEIGHBOURS)
         if radius is None:
             raise InvalidParameterError("max_nn is only used with radius; for k nearest neighbours pass k")
 

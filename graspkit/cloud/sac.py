@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidParameterError, UnknownMethodError
+from .._validate import as_rng
 from .models import MODELS, PreparedPoints, SACModel, make_model
 from .types import Cloud, PointsLike, as_cloud, as_points
 
@@ -750,7 +751,6 @@ def fit(
     else:
         raise InvalidParameterError(f"sac_params must be a SACParams, got {type(sac_params).__name__}")
     mdl = _resolve_model(model, model_kwargs)
-    from ..planners import as_rng
 
     gen = as_rng(rng)
     pts, nrm, sc, index, n_in, curv = _prepare_inputs(points, normals, scores, mdl.needs_normals, mdl.uses_normals)
@@ -1000,7 +1000,6 @@ def extract_models(
     ----------
     Thesis section 3.1.3 (the most prominent plane or cylinder of an object).
     """
-    from ..planners import as_rng
 
     gen = as_rng(rng)
     cloud = as_cloud(points)

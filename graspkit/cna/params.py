@@ -22,6 +22,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .._validate import check_in_range, check_positive
 from ..errors import InvalidParameterError
 
 __all__ = [
@@ -45,17 +46,11 @@ WALL_NAMES = ("planar", "south", "north", "east", "west")
 
 
 def _positive(owner: str, name: str, value: float, *, allow_zero: bool = False, unit: str = "m") -> None:
-    ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
-    ok = ok and math.isfinite(float(value)) and (float(value) >= 0 if allow_zero else float(value) > 0)
-    if not ok:
-        rng = ">= 0" if allow_zero else "> 0"
-        raise InvalidParameterError(f"{owner}.{name} must be finite and {rng} {unit}, got {value!r}".rstrip())
+    check_positive(f"{owner}.{name}", value, unit, allow_zero=allow_zero)
 
 
 def _in_range(owner: str, name: str, value: float, lo: float, hi: float, unit: str = "") -> None:
-    ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
-    if not ok or not (lo <= float(value) <= hi):
-        raise InvalidParameterError(f"{owner}.{name} must be in [{lo}, {hi}]{unit}, got {value!r}")
+    check_in_range(f"{owner}.{name}", value, lo, hi, unit)
 
 
 def _vec3(owner: str, name: str, value: Any, *, unit_norm: bool = False) -> tuple[float, float, float]:

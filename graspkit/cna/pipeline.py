@@ -36,7 +36,7 @@ from ..cloud.types import PointsLike, as_points
 from ..errors import InvalidParameterError
 from ..grasp import Grasps
 from ..grippers import GripperSpec, VACUUM, get_gripper
-from ..planners import as_rng, check_up
+from .._validate import as_rng, check_up
 from ..transforms import pose_from_rt
 from . import quality, stow
 from .params import CNAParams, DownsampleParams, RollParams, ShapeParams

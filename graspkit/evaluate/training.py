@@ -27,7 +27,7 @@ import numpy as np
 from ..cloud.types import PointsLike, as_points
 from ..errors import InvalidParameterError
 from ..grippers import GripperSpec, get_gripper
-from ..planners import as_rng
+from .._validate import as_rng
 from ..transforms import frame_from_approach, pose_from_rt
 from .outcome import OutcomeBatch, OutcomeParams, evaluate_poses
 from .world import ITEM, World, make_world

@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import GraspkitError, InvalidParameterError
 from ..grasp import Grasps
 from ..grippers import GripperSpec, get_gripper
-from ..planners import as_rng
+from .._validate import as_rng
 from ..transforms import matrix_from_axis_angle
 from . import reasons as R
 from .outcome import OutcomeParams, evaluate_poses

@@ -432,7 +432,7 @@ def oracle_item(item: str, gripper: str, *, placements: int = 6, candidates: int
     """
     from ..evaluate import reasons as R
     from ..evaluate.training import outcome_batch, scene_world
-    from ..planners import as_rng
+    from .._validate import as_rng
     from ..scene import make_scene, render, segment
 
     g = as_rng(rng)

@@ -97,7 +97,7 @@ def run_haf(
             "model, features")
     m, f = _resolve(spec, model, features)
     pts = as_points(cloud, name="points")
-    from ..planners import check_up
+    from .._validate import check_up
 
     grids = height_grids(pts, grid_p, up=check_up(up))
     return detect(grids, m, f, spec, search_area=grid_p.search_area, params=det_p)

@@ -50,7 +50,7 @@ def oracle_ceiling(items: Sequence[str], gripper: str | GripperSpec = "pincher",
     """
     from ..evaluate.training import label_grasps, sample_scenes, scene_world
     from ..evaluate.trials import ImprecisionParams, perturb_poses
-    from ..planners import as_rng
+    from .._validate import as_rng
 
     g = as_rng(rng)
     spec = get_gripper(gripper)

@@ -334,7 +334,7 @@ def generate_pool(n: int = 70000, rng: None | int | np.random.Generator = None) 
     FeatureSet
         ``n`` distinct features.
     """
-    from ..planners import as_rng
+    from .._validate import as_rng
 
     g = as_rng(rng)
     if not 10 <= int(n) <= 1_000_000:
@@ -511,7 +511,7 @@ def select_features(
     FeatureSet, (n_select,) float
         The selected features (best first) and their F-scores (the best over tasks).
     """
-    from ..planners import as_rng
+    from .._validate import as_rng
 
     g = as_rng(rng)
     if isinstance(lattices, np.ndarray):

@@ -168,7 +168,7 @@ def height_grids(
     """
     p = params or HAFGridParams()
     pts = as_points(points, name="points")
-    from ..planners import check_up
+    from .._validate import check_up
 
     upv = check_up(up)
     approach = -upv if p.approach is None else np.asarray(p.approach, dtype=np.float64)

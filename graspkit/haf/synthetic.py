@@ -94,7 +94,7 @@ def height_field_cloud(
     dropout : float
         Fraction of samples dropped at random.
     """
-    from ..planners import as_rng
+    from .._validate import as_rng
 
     g = as_rng(rng)
     n = int(round(extent / spacing))
@@ -114,7 +114,7 @@ def height_field_cloud(
 def random_scene(rng: None | int | np.random.Generator = None, *, n_objects: tuple[int, int] = (1, 4),
                  extent: float = 0.36) -> list[Primitive]:
     """A random arrangement of boxes and cylinders of everyday sizes (1-20 cm), overlaps allowed."""
-    from ..planners import as_rng
+    from .._validate import as_rng
 
     g = as_rng(rng)
     k = int(g.integers(n_objects[0], n_objects[1] + 1))

@@ -179,7 +179,7 @@ def windows_from_cloud(points: np.ndarray, labeller: Labeller, *, up: Any = (0.0
 def balance(ws: WindowSet, max_windows: int, pos_fraction: float = 0.5,
             rng: None | int | np.random.Generator = None) -> WindowSet:
     """At most ``max_windows`` windows, positives up to ``pos_fraction`` of them (random subset)."""
-    from ..planners import as_rng
+    from .._validate import as_rng
 
     g = as_rng(rng)
     pos, neg = np.flatnonzero(ws.labels), np.flatnonzero(~ws.labels)
@@ -199,7 +199,7 @@ def _geometric_labeller(det_params: HAFDetectParams) -> EpisodeLabeller:
 def synthetic_episodes(n_scenes: int, rng: None | int | np.random.Generator = None,
                        det_params: HAFDetectParams | None = None) -> Iterator[Episode]:
     """Random synthetic table scenes with geometric labels (no simulator needed)."""
-    from ..planners import as_rng
+    from .._validate import as_rng
     from .synthetic import height_field_cloud, random_scene
 
     g = as_rng(rng)
@@ -243,7 +243,7 @@ def scene_episodes(n_scenes: int, rng: None | int | np.random.Generator = None, 
     """
     from ..evaluate.training import label_grasps, sample_scenes, scene_world
     from ..evaluate.trials import ImprecisionParams, perturb_poses
-    from ..planners import as_rng
+    from .._validate import as_rng
     from ..scene.catalog import load_catalog
 
     g = as_rng(rng)
@@ -292,7 +292,7 @@ def collect_windows(episodes: Iterable[Episode], grippers: Sequence[str | Grippe
     ``neg_per_cloud`` random others (the negatives vastly outnumber the positives).
     Test episodes are returned too, for the detection-level test (:func:`detection_scores`).
     """
-    from ..planners import as_rng
+    from .._validate import as_rng
 
     g = as_rng(rng)
     gp = grid_params or HAFGridParams()

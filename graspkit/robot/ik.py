@@ -147,7 +147,7 @@ def seed_order(arm: BaxterArm, target: np.ndarray, p: IKParams, rng: Any,
     A generator: the library look-up and the random draws happen only when the earlier seeds
     failed.  ``rng`` is anything :func:`graspkit.planners.as_rng` accepts.
     """
-    from ..planners import as_rng
+    from .._validate import as_rng
 
     yield arm.tuck
     if p.n_library_seeds:

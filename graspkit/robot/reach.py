@@ -279,7 +279,7 @@ def filter_reachable(
     ----------
     Thesis section 3.2.2, 5.3 ("Grasp not reachable").
     """
-    from ..planners import as_rng
+    from .._validate import as_rng
 
     if not isinstance(grasps, Grasps):
         raise InvalidParameterError(f"grasps must be a graspkit Grasps, got {type(grasps).__name__}")

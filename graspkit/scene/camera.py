@@ -23,7 +23,7 @@ import numpy as np
 
 from ..cloud.types import Cloud
 from ..errors import InvalidParameterError, InvalidPoseError
-from ..planners import as_rng
+from .._validate import as_rng
 from .scene import Scene
 from .tote import ARC_TOTE, HEAP_ABOVE_RIM_M, Tote
 

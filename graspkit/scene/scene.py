@@ -26,7 +26,7 @@ import numpy as np
 import trimesh
 
 from ..errors import InvalidParameterError, UnknownItemError
-from ..planners import as_rng
+from .._validate import as_rng
 from .catalog import ItemSpec, _model, get_item, item_names, item_stable_poses
 from .meshes import surface_lattice
 from .tote import ARC_TOTE, HEAP_ABOVE_RIM_M, Tote

@@ -51,7 +51,7 @@ from ..cloud.types import Cloud, PointsLike, as_cloud
 from ..errors import GraspkitError, InvalidParameterError, ModelFileError, UnknownMethodError
 from ..grasp import Grasps
 from ..grippers import GripperSpec, get_gripper
-from ..planners import as_rng, check_up
+from .._validate import as_rng, check_up
 
 __all__ = ["ClutterParams", "Surface", "ClutterResult", "remove_background", "euclidean_clusters",
            "extract_surfaces", "clearance_mask", "plan_clutter", "run_clutter", "CLUTTER_PLANNERS"]

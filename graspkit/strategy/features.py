@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..cloud.types import PointsLike, as_points
-from ..planners import as_rng, check_up
+from .._validate import as_rng, check_up
 
 __all__ = ["FEATURE_NAMES", "segment_features"]
 

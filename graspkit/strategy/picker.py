@@ -16,7 +16,8 @@ import numpy as np
 
 from ..cloud.types import PointsLike, as_cloud
 from ..grasp import Grasps
-from ..planners import as_rng, plan_grasps
+from .._validate import as_rng
+from ..planners import plan_grasps
 from .table import DEFAULT_STRATEGIES, Strategy, StrategyTable
 
 __all__ = ["Picker", "PickPlan", "TraceEntry", "Selector", "ARM_FOR_GRIPPER"]

@@ -39,7 +39,7 @@ import numpy as np
 
 from ..errors import GraspkitError, InvalidParameterError, ModelFileError, UnknownMethodError
 from ..grasp import Grasps
-from ..planners import as_rng
+from .._validate import as_rng
 
 __all__ = [
     "MotionModel", "Policy", "CloudPolicy", "PickerPolicy", "PickRecord", "execute_pick", "touched_item",
