@@ -118,3 +118,16 @@ def test_check_pose_errors() -> None:
         tf.check_pose(nan)
     with pytest.raises(InvalidPoseError):
         tf.matrix_from_quat_xyzw([0, 0, 0, 0])
+
+
+def test_orthonormal_axis_is_unit_and_perpendicular_batched_and_single():
+    from graspkit.transforms import orthonormal_axis
+
+    rng = np.random.default_rng(3)
+    v = rng.normal(size=(50, 3))
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    v[0] = [1.0, 0.0, 0.0]  # the helper axis switches near x
+    u = orthonormal_axis(v)
+    np.testing.assert_allclose(np.linalg.norm(u, axis=1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(np.einsum("ij,ij->i", u, v), 0.0, atol=1e-12)
+    np.testing.assert_allclose(orthonormal_axis(v[7]), u[7], atol=0)

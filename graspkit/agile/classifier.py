@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidParameterError, ModelFileError
+from ..metrics import binary_scores  # re-exported: part of this module's public names
 from .params import DescriptorParams
 
 __all__ = ["AgileClassifier", "AgileModel", "binary_scores"]
@@ -105,17 +106,6 @@ def _jsonable(obj: Any) -> Any:
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     return str(obj)
-
-
-def binary_scores(y_true: np.ndarray, y_pred: np.ndarray) -> dict[str, float]:
-    """Accuracy, precision, recall and F1 of boolean predictions."""
-    t = np.asarray(y_true, dtype=bool)
-    p = np.asarray(y_pred, dtype=bool)
-    tp = float((t & p).sum())
-    prec = tp / max(p.sum(), 1)
-    rec = tp / max(t.sum(), 1)
-    return {"n": int(len(t)), "n_positive": int(t.sum()), "accuracy": float((t == p).mean()) if len(t) else 0.0,
-            "precision": prec, "recall": rec, "f1": 2 * prec * rec / max(prec + rec, 1e-12)}
 
 
 class AgileClassifier:

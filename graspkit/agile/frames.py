@@ -29,6 +29,7 @@ from scipy.spatial import cKDTree
 
 from ..cloud.types import PointsLike, as_points
 from ..errors import InvalidParameterError
+from ..transforms import orthonormal_axis
 from .params import FrameParams
 
 __all__ = ["LocalFrames", "taubin_frames", "fit_quadrics"]
@@ -141,8 +142,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 
 def _tangent_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    helper = np.where(np.abs(n[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
-    t1 = _unit(np.cross(n, helper))
+    t1 = orthonormal_axis(n)
     return t1, np.cross(n, t1)
 
 

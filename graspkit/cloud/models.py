@@ -42,6 +42,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..errors import InvalidParameterError, UnknownMethodError
+from ..transforms import orthonormal_axis
 
 __all__ = [
     "PlaneParams",
@@ -228,9 +229,7 @@ def _abs_angle(cos: np.ndarray) -> np.ndarray:
 
 def _orthonormal_basis(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors ``u, v`` with ``(u, v, a)`` orthonormal, for a unit ``(3,)`` vector."""
-    helper = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    u = np.cross(a, helper)
-    u /= np.linalg.norm(u)
+    u = orthonormal_axis(a)
     return u, np.cross(a, u)
 
 

@@ -37,7 +37,7 @@ from ..errors import InvalidParameterError
 from ..grasp import Grasps
 from ..grippers import GripperSpec, VACUUM, get_gripper
 from .._validate import as_rng, check_up
-from ..transforms import pose_from_rt
+from ..transforms import orthonormal_axis, pose_from_rt
 from . import quality, stow
 from .params import CNAParams, DownsampleParams, RollParams, ShapeParams
 
@@ -282,8 +282,7 @@ def model_normals(fit: ShapeFit, points: np.ndarray) -> np.ndarray:
     rel = pts - fit.model.point_on_axis
     radial = rel - np.outer(rel @ a, a)
     n = np.linalg.norm(radial, axis=1, keepdims=True)
-    fallback = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
-    return np.where(n > 1e-9, radial / np.maximum(n, 1e-300), fallback / np.linalg.norm(fallback))
+    return np.where(n > 1e-9, radial / np.maximum(n, 1e-300), orthonormal_axis(a))
 
 
 def _rms(residuals: np.ndarray) -> float:
@@ -450,8 +449,7 @@ def refit_cylinder(points: np.ndarray, normals: np.ndarray) -> CylinderParams | 
         return None
     _, vecs = np.linalg.eigh(normals.T @ normals)
     a = vecs[:, 0]
-    e1 = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
-    e1 /= np.linalg.norm(e1)
+    e1 = orthonormal_axis(a)
     e2 = np.cross(a, e1)
     u, w = points @ e1, points @ e2
     A = np.column_stack([u, w, np.ones_like(u)])
@@ -638,7 +636,7 @@ def shape_centroid(points: np.ndarray, fit: ShapeFit, up: np.ndarray = np.array(
     if np.linalg.norm(radial) < 1e-6:
         radial = up - (up @ a) * a
         if np.linalg.norm(radial) < 1e-6:
-            radial = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+            radial = orthonormal_axis(a)
     return foot + r * radial / np.linalg.norm(radial)
 
 

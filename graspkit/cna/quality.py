@@ -23,6 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..transforms import orthonormal_axis
+
 __all__ = [
     "PatchStats",
     "patch_statistics",
@@ -222,12 +224,12 @@ def patch_statistics(
 
     # ring coverage, in the patch plane, sectors counted from tangent_x
     if tangent_x is None:
-        hint = _any_perp(normal)
+        hint = orthonormal_axis(normal)
     else:
         hint = np.asarray(tangent_x, dtype=np.float64).reshape(-1, 3)
     e1 = hint - np.einsum("mi,mi->m", hint, normal)[:, None] * normal
     n1 = np.linalg.norm(e1, axis=1, keepdims=True)
-    e1 = np.where(n1 > 1e-9, e1 / np.maximum(n1, 1e-300), _any_perp(normal))
+    e1 = np.where(n1 > 1e-9, e1 / np.maximum(n1, 1e-300), orthonormal_axis(normal))
     e2 = np.cross(normal, e1)
     ang = np.arctan2(np.einsum("mki,mi->mk", off, e2), np.einsum("mki,mi->mk", off, e1))
     sector = np.floor((ang + np.pi) * (N_SECTORS / (2 * np.pi))).astype(np.intp) % N_SECTORS
@@ -249,12 +251,6 @@ def _sector_fraction(rows: np.ndarray, sector: np.ndarray, sel: np.ndarray, m: i
     occ = np.zeros((m, N_SECTORS), dtype=bool)
     occ[rows[sel], sector[sel]] = True
     return occ.mean(axis=1)
-
-
-def _any_perp(v: np.ndarray) -> np.ndarray:
-    pick = np.where((np.abs(v[:, :1]) < 0.9), [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-    u = np.cross(v, pick)
-    return u / np.linalg.norm(u, axis=1, keepdims=True)
 
 
 def seal_quality(

@@ -22,26 +22,11 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..errors import InvalidParameterError, MissingDependencyError, ModelFileError
+from ..metrics import binary_scores  # re-exported: part of this module's public names
 
 __all__ = ["HAFClassifier", "HAFModel", "binary_scores"]
 
 _FORMAT = "graspkit-haf-svm-1"
-
-
-def binary_scores(y_true: np.ndarray, y_pred: np.ndarray) -> dict[str, float]:
-    """Accuracy, precision, recall, F1 and balanced accuracy of boolean predictions."""
-    t = np.asarray(y_true, dtype=bool)
-    p = np.asarray(y_pred, dtype=bool)
-    tp = float((t & p).sum())
-    fp = float((~t & p).sum())
-    fn = float((t & ~p).sum())
-    tn = float((~t & ~p).sum())
-    prec = tp / (tp + fp) if tp + fp else 0.0
-    rec = tp / (tp + fn) if tp + fn else 0.0
-    spec = tn / (tn + fp) if tn + fp else 0.0
-    f1 = 2 * prec * rec / (prec + rec) if prec + rec else 0.0
-    return {"accuracy": (tp + tn) / max(len(t), 1), "precision": prec, "recall": rec, "f1": f1,
-            "balanced_accuracy": 0.5 * (rec + spec), "n": int(len(t)), "n_positive": int(t.sum())}
 
 
 class HAFClassifier:
