@@ -25,13 +25,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy import ndimage
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from ..cloud import filters, sac
 from ..cloud.models import CylinderParams, PlaneParams
+from ..cloud.segment import largest_component
 from ..cloud.types import PointsLike, as_points
 from ..errors import InvalidParameterError
 from ..grasp import Grasps
@@ -221,37 +219,6 @@ def remove_support(points: np.ndarray, up: np.ndarray, *, threshold: float, floo
 #: a narrow strip along a tilted can side can look flat too.
 _FAST_PATH_TILT_DEG = 15.0
 
-#: Largest dense occupancy grid (cells) for the connectivity filter; beyond it a kNN graph is used.
-_MAX_LABEL_CELLS = 8_000_000
-
-
-def _largest_component(points: np.ndarray, idx: np.ndarray, tol: float) -> np.ndarray:
-    """The largest connected piece of ``points[idx]``, pieces linked at about ``tol`` metres.
-
-    The points are binned in cells of ``tol / 2`` and the occupied cells are labelled by
-    26-connectivity (``scipy.ndimage.label``): points closer than ``tol / 2`` always link, points
-    farther than ``sqrt(3) tol`` never do.  A kNN graph is used when the grid would be too big.
-    """
-    if tol <= 0 or len(idx) < 3:
-        return idx
-    sub = points[idx]
-    cell = tol / 2
-    ijk = np.floor((sub - sub.min(axis=0)) / cell).astype(np.int64)
-    dims = ijk.max(axis=0) + 1
-    if float(np.prod(dims.astype(float))) <= _MAX_LABEL_CELLS:
-        occ = np.zeros(tuple(int(d) for d in dims), dtype=bool)
-        occ[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = True
-        lab, _ = ndimage.label(occ, structure=np.ones((3, 3, 3), dtype=bool))
-        labels = lab[ijk[:, 0], ijk[:, 1], ijk[:, 2]]
-    else:
-        m = len(idx)
-        dist, nb = cKDTree(sub).query(sub, k=min(8, m), distance_upper_bound=tol)
-        ok = np.isfinite(dist)
-        rows = np.broadcast_to(np.arange(m)[:, None], dist.shape)[ok]
-        graph = coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, nb[ok])), shape=(m, m))
-        _, labels = connected_components(graph, directed=False)
-    return idx[labels == np.bincount(labels).argmax()]
-
 
 def _orient_plane(normal: np.ndarray, up: np.ndarray, plane_point: np.ndarray, segment_centroid: np.ndarray,
                   viewpoint: np.ndarray | None) -> np.ndarray:
@@ -363,7 +330,7 @@ def _fit_planes(points: np.ndarray, sample: np.ndarray, *, p: ShapeParams, up: n
             mask = _plane_residuals(n0, -float(n0 @ c), points[pool]) <= p.threshold
         else:
             n0 = model.normal
-        inl = _largest_component(points, pool[mask], p.cluster_tolerance)
+        inl = largest_component(points, pool[mask], p.cluster_tolerance)
         free[pool[mask]] = False
         if len(inl) < p.min_inliers:
             reason = f"the largest plane has {len(inl)} connected inliers (< min_inliers={p.min_inliers})"
@@ -415,7 +382,7 @@ def _fit_cylinder(points: np.ndarray, sub: np.ndarray, nrm: np.ndarray, *, p: Sh
         model = better
         mask = _cylinder_residuals(model, points[sub], None, 0.0) <= p.threshold
     mask = _cylinder_residuals(model, points, None, 0.0) <= p.threshold
-    inl = _largest_component(points, np.flatnonzero(mask), p.cluster_tolerance)
+    inl = largest_component(points, np.flatnonzero(mask), p.cluster_tolerance)
     if len(inl) < p.min_inliers:
         return None, f"the cylinder has {len(inl)} connected inliers (< min_inliers={p.min_inliers})"
     fit = ShapeFit("cylinder", model, inl, len(inl), 0.0)

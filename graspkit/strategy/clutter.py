@@ -43,10 +43,9 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any, Mapping, Sequence
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from ..cloud.segment import euclidean_clusters
 from ..cloud.types import Cloud, PointsLike, as_cloud
 from ..errors import GraspkitError, InvalidParameterError, ModelFileError, UnknownMethodError
 from ..grasp import Grasps
@@ -383,39 +382,6 @@ def _remove_planes(p: np.ndarray, finite: np.ndarray, up: np.ndarray, params: Cl
     if floor_h is not None:
         keep &= np.where(finite, np.where(finite[:, None], p, 0.0) @ up, -np.inf) > floor_h + params.floor_margin
     return keep
-
-
-def euclidean_clusters(points: np.ndarray, tolerance: float, min_points: int = 1) -> np.ndarray:
-    """Connected components of the graph joining points closer than ``tolerance`` (PCL style).
-
-    Parameters
-    ----------
-    points : (N, 3) float
-        Finite points (m).
-    tolerance : float
-        Largest distance between neighbours of one cluster (m).
-    min_points : int
-        Clusters with fewer points get label -1.
-
-    Returns
-    -------
-    (N,) int
-        Cluster label per point, 0 = the largest cluster; -1 = too small.
-    """
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    n = len(pts)
-    if n == 0:
-        return np.zeros(0, dtype=np.int64)
-    pairs = cKDTree(pts).query_pairs(float(tolerance), output_type="ndarray")
-    graph = coo_matrix((np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    _, lab = connected_components(graph, directed=False)
-    counts = np.bincount(lab)
-    order = np.argsort(-counts, kind="stable")
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    out = rank[lab].astype(np.int64)
-    out[counts[lab] < min_points] = -1
-    return out
 
 
 def extract_surfaces(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), params: ClutterParams | None = None,
