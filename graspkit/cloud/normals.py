@@ -30,7 +30,7 @@ from .._validate import check_int, check_positive
 from .filters import _knn, _prepare
 from .types import PointsLike, _check_array, _raw_array
 
-__all__ = ["NormalParams", "estimate_normals", "orient_normals"]
+__all__ = ["NormalParams", "estimate_normals", "orient_normals", "knn_normals"]
 
 #: Fewest neighbours (the point included) that define a plane; fewer give NaN normals (as PCL).
 MIN_NEIGHBOURS = 3
@@ -367,3 +367,33 @@ def orient_normals(normals: np.ndarray, points: PointsLike, viewpoint: Sequence[
     out = nrm.copy()
     out[flip] *= -1.0
     return out
+
+
+def knn_normals(tree: cKDTree, points: np.ndarray, k: int, query: np.ndarray | None = None) -> np.ndarray:
+    """Unoriented PCA normals over the ``k`` nearest neighbours, at ``points[query]`` (all by default).
+
+    Uses a caller's KD-tree over ``points`` (the same PCA as :func:`estimate_normals`, without
+    building a second tree).
+
+    Parameters
+    ----------
+    tree : cKDTree
+        Tree over ``points``.
+    points : (N, 3) float
+    k : int
+        Neighbours per query (capped at N).
+    query : (Q,) int, optional
+        Rows of ``points`` to estimate at.
+
+    Returns
+    -------
+    (Q, 3) float
+    """
+    k = int(min(k, len(points)))
+    q = points if query is None else points[query]
+    _, idx = tree.query(q, k=k)
+    nb = points[idx.reshape(len(q), k)]
+    d = nb - nb.mean(axis=1, keepdims=True)
+    cov = np.matmul(d.transpose(0, 2, 1), d)
+    _, vecs = np.linalg.eigh(cov)
+    return vecs[:, :, 0]

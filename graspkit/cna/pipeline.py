@@ -28,7 +28,10 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..cloud import filters, sac
-from ..cloud.models import CylinderParams, PlaneParams
+from ..cloud.models import (CylinderParams, PlaneParams, cylinder_residuals, even_subset, plane_residuals,
+                            refit_cylinder_linear)
+from ..cloud.normals import knn_normals
+from ..cloud.sac import msac_cost
 from ..cloud.segment import largest_component
 from ..cloud.types import PointsLike, as_points
 from ..errors import InvalidParameterError
@@ -256,47 +259,8 @@ def _rms(residuals: np.ndarray) -> float:
     return float(np.sqrt(np.mean(residuals**2))) if len(residuals) else float("inf")
 
 
-def _subset(n: int, max_points: int) -> np.ndarray:
-    """Evenly strided indices of at most ``max_points`` of ``n`` rows (voxel order is spatial)."""
-    if n <= max_points:
-        return np.arange(n)
-    return np.linspace(0, n - 1, max_points).astype(np.intp)
-
-
-def knn_normals(tree: cKDTree, points: np.ndarray, k: int, query: np.ndarray | None = None) -> np.ndarray:
-    """Unoriented PCA normals over the ``k`` nearest neighbours, at ``points[query]`` (all by default).
-
-    Uses the planner's shared KD-tree (the same PCA as :func:`graspkit.cloud.normals.estimate_normals`,
-    without building a second tree).
-
-    Returns
-    -------
-    (Q, 3) float
-    """
-    k = int(min(k, len(points)))
-    q = points if query is None else points[query]
-    _, idx = tree.query(q, k=k)
-    nb = points[idx.reshape(len(q), k)]
-    d = nb - nb.mean(axis=1, keepdims=True)
-    cov = np.matmul(d.transpose(0, 2, 1), d)
-    _, vecs = np.linalg.eigh(cov)
-    return vecs[:, :, 0]
-
-
-def _plane_residuals(n: np.ndarray, d: float, pts: np.ndarray) -> np.ndarray:
-    return np.abs(pts @ n + d)
-
-
-def _cylinder_residuals(model: Any, pts: np.ndarray, nrm: np.ndarray | None, w: float) -> np.ndarray:
-    """PCL's cylinder residual: ``w * angle(normal, radial) + (1 - w) * |radial distance - r|``."""
-    rel = pts - model.point_on_axis
-    radial = rel - np.outer(rel @ model.axis, model.axis)
-    rn = np.linalg.norm(radial, axis=1)
-    dist = np.abs(rn - model.radius)
-    if nrm is None or w == 0:
-        return dist
-    cos = np.abs(np.einsum("ij,ij->i", nrm, radial)) / np.maximum(rn, 1e-12)
-    return w * np.arccos(np.clip(cos, 0.0, 1.0)) + (1 - w) * dist
+#: Old name of :func:`graspkit.cloud.models.refit_cylinder_linear`, kept for existing imports.
+refit_cylinder = refit_cylinder_linear
 
 
 def _fit_planes(points: np.ndarray, sample: np.ndarray, *, p: ShapeParams, up: np.ndarray, mode: str,
@@ -314,7 +278,7 @@ def _fit_planes(points: np.ndarray, sample: np.ndarray, *, p: ShapeParams, up: n
         sub = sample[free[sample]]
         if len(sub) < max(p.min_inliers, 3):
             break
-        sub = sub[_subset(len(sub), p.sac_max_points)]
+        sub = sub[even_subset(len(sub), p.sac_max_points)]
         model, _, info = sac.fit(points[sub], "plane", method=p.sac_method, threshold=p.threshold,
                                  max_iterations=p.max_iterations, confidence=p.confidence, rng=rng,
                                  min_inliers=min(p.min_inliers, len(sub)))
@@ -322,12 +286,12 @@ def _fit_planes(points: np.ndarray, sample: np.ndarray, *, p: ShapeParams, up: n
             reason = f"no plane found ({info.reason})"
             break
         pool = np.flatnonzero(free)
-        mask = _plane_residuals(model.normal, model.d, points[pool]) <= p.threshold
+        mask = plane_residuals(model.normal, model.d, points[pool]) <= p.threshold
         if mask.sum() >= 3:  # least-squares refit over all inliers, then the final inliers
             c = points[pool[mask]].mean(axis=0)
             _, vecs = np.linalg.eigh(np.cov((points[pool[mask]] - c).T))
             n0 = vecs[:, 0]
-            mask = _plane_residuals(n0, -float(n0 @ c), points[pool]) <= p.threshold
+            mask = plane_residuals(n0, -float(n0 @ c), points[pool]) <= p.threshold
         else:
             n0 = model.normal
         inl = largest_component(points, pool[mask], p.cluster_tolerance)
@@ -376,63 +340,22 @@ def _fit_cylinder(points: np.ndarray, sub: np.ndarray, nrm: np.ndarray, *, p: Sh
     if model is None:
         return None, f"no cylinder found ({info.reason})"
     for _ in range(2):  # linear refit on the hypothesis's inliers, then on the refit's
-        better = refit_cylinder(points[sub][mask], nrm[mask]) if mask.sum() >= 5 else None
+        better = refit_cylinder_linear(points[sub][mask], nrm[mask]) if mask.sum() >= 5 else None
         if better is None or not (p.cylinder_radius_range[0] <= better.radius <= p.cylinder_radius_range[1]):
             break
         model = better
-        mask = _cylinder_residuals(model, points[sub], None, 0.0) <= p.threshold
-    mask = _cylinder_residuals(model, points, None, 0.0) <= p.threshold
+        mask = cylinder_residuals(model, points[sub], None, 0.0) <= p.threshold
+    mask = cylinder_residuals(model, points, None, 0.0) <= p.threshold
     inl = largest_component(points, np.flatnonzero(mask), p.cluster_tolerance)
     if len(inl) < p.min_inliers:
         return None, f"the cylinder has {len(inl)} connected inliers (< min_inliers={p.min_inliers})"
     fit = ShapeFit("cylinder", model, inl, len(inl), 0.0)
-    fit.rms = _rms(_cylinder_residuals(model, points[inl], None, 0.0))
+    fit.rms = _rms(cylinder_residuals(model, points[inl], None, 0.0))
     if mode == "pick":
         fit.support = int((model_normals(fit, points[inl]) @ up >= np.cos(max_tilt)).sum())
     fit.info = {"cylinder": {"n_inliers": len(inl), "support": fit.support, "radius": model.radius,
                              "rms": fit.rms, "sac_iterations": info.iterations}}
     return fit, ""
-
-
-def refit_cylinder(points: np.ndarray, normals: np.ndarray) -> CylinderParams | None:
-    """Linear least-squares cylinder through inliers with normals.
-
-    The axis is the direction most perpendicular to the normals (the smallest eigenvector of
-    ``sum n n^T``); the points projected on the plane perpendicular to it are fitted with a circle
-    by the algebraic (Kasa) least squares.  Two small linear solves, instead of a non-linear fit.
-
-    Parameters
-    ----------
-    points : (K, 3) float
-    normals : (K, 3) float
-        Unit normals (any sign).
-
-    Returns
-    -------
-    CylinderParams or None
-        None when the points are degenerate (all on a line, or no circle).
-    """
-    if len(points) < 5:
-        return None
-    _, vecs = np.linalg.eigh(normals.T @ normals)
-    a = vecs[:, 0]
-    e1 = orthonormal_axis(a)
-    e2 = np.cross(a, e1)
-    u, w = points @ e1, points @ e2
-    A = np.column_stack([u, w, np.ones_like(u)])
-    sol, _, rank, _ = np.linalg.lstsq(A, u * u + w * w, rcond=None)
-    if rank < 3:
-        return None
-    cu, cw = sol[0] / 2, sol[1] / 2
-    r2 = sol[2] + cu * cu + cw * cw
-    if not np.isfinite(r2) or r2 <= 0:
-        return None
-    return CylinderParams(cu * e1 + cw * e2 + float((points @ a).mean()) * a, a, float(np.sqrt(r2)))
-
-
-def _msac_cost(res: np.ndarray, t: float) -> float:
-    """Mean truncated quadratic cost ``min(r^2, t^2) / t^2`` in [0, 1] (MSAC's)."""
-    return float(np.mean(np.minimum(res * res, t * t)) / (t * t)) if len(res) else 1.0
 
 
 def extract_shape(
@@ -525,7 +448,7 @@ def extract_shape(
         if mode == "stow" and params.shape == "plane":
             return first, first_reason
     tree = tree if tree is not None else cKDTree(pts)
-    sub = _subset(len(pts), params.sac_max_points)
+    sub = even_subset(len(pts), params.sac_max_points)
     nrm = knn_normals(tree, pts, params.normal_k, query=sub)
     if mode == "pick":
         usable = sub[np.abs(nrm @ up) >= np.cos(tilt)]
@@ -563,8 +486,8 @@ def extract_shape(
             fit.info = {**info, "choice": fit.kind}
         return fit, "; ".join(r for r in (plane_reason, cyl_reason) if r) or "no shape found"
     u = pts[usable]
-    cost_p = _msac_cost(_plane_residuals(plane.model.normal, plane.model.d, u), params.threshold)
-    cost_c = _msac_cost(_cylinder_residuals(cyl.model, u, None, 0.0), params.threshold)
+    cost_p = msac_cost(plane_residuals(plane.model.normal, plane.model.d, u), params.threshold)
+    cost_c = msac_cost(cylinder_residuals(cyl.model, u, None, 0.0), params.threshold)
     info["auto_cost"] = {"plane": cost_p, "cylinder": cost_c, "n_usable": int(len(usable))}
     winner = cyl if cost_c * (1 + params.auto_margin) < cost_p else plane
     winner.info = {**info, "choice": winner.kind}

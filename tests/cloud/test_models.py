@@ -278,3 +278,46 @@ def test_batched_plane_estimate_matches_single_property(S):
             np.testing.assert_allclose(arr[h], single.as_array(), atol=1e-12)
             # all three sample points lie on their plane
             np.testing.assert_allclose(m.residuals(single, S[h]), 0, atol=1e-9)
+
+
+# -- single-model helpers (plane/cylinder residuals, linear cylinder refit, refit caps) ----------
+def test_plane_and_cylinder_residuals_are_distances():
+    from graspkit.cloud.models import cylinder_residuals, plane_residuals
+
+    pts = np.array([[0.0, 0, 0.3], [0.1, 0, -0.2]])
+    np.testing.assert_allclose(plane_residuals(np.array([0.0, 0, 1]), -0.1, pts), [0.2, 0.3])
+    cyl = CylinderParams([0.0, 0, 0], [0.0, 0, 1], 0.05)
+    ring = np.array([[0.05, 0, 0.1], [0.0, 0.08, -0.3]])
+    np.testing.assert_allclose(cylinder_residuals(cyl, ring), [0.0, 0.03], atol=1e-15)
+    # with normals: a normal along the radial direction adds no angle, a tangent one adds pi/2
+    nrm = np.array([[1.0, 0, 0], [1.0, 0, 0]])
+    res = cylinder_residuals(cyl, ring, nrm, 0.5)
+    np.testing.assert_allclose(res, [0.0, 0.5 * np.pi / 2 + 0.5 * 0.03], atol=1e-12)
+
+
+def test_refit_cylinder_linear_recovers_a_tilted_cylinder():
+    from graspkit.cloud.models import refit_cylinder_linear
+
+    rng = np.random.default_rng(0)
+    axis = np.array([0.3, 0.1, 1.0]) / np.linalg.norm([0.3, 0.1, 1.0])
+    u = np.cross(axis, [1.0, 0, 0]); u /= np.linalg.norm(u)
+    v = np.cross(axis, u)
+    t, h = rng.uniform(0, 2 * np.pi, 400), rng.uniform(-0.05, 0.05, 400)
+    radial = np.outer(np.cos(t), u) + np.outer(np.sin(t), v)
+    centre = np.array([0.2, -0.1, 0.5])
+    pts = centre + 0.04 * radial + np.outer(h, axis)
+    cyl = refit_cylinder_linear(pts, radial)
+    assert cyl.radius == pytest.approx(0.04, abs=1e-9)
+    assert abs(cyl.axis @ axis) == pytest.approx(1.0, abs=1e-9)
+    off = cyl.point_on_axis - centre
+    assert np.linalg.norm(off - (off @ axis) * axis) < 1e-9
+    assert refit_cylinder_linear(pts[:4], radial[:4]) is None
+
+
+def test_even_subset_and_refit_caps():
+    from graspkit.cloud.models import REFIT_MAX_POINTS, even_subset
+
+    np.testing.assert_array_equal(even_subset(5, 10), np.arange(5))
+    idx = even_subset(1001, 11)
+    assert len(idx) == 11 and idx[0] == 0 and idx[-1] == 1000 and (np.diff(idx) == 100).all()
+    assert REFIT_MAX_POINTS == {"inliers": 50_000, "iterative": 20_000}

@@ -270,3 +270,15 @@ def test_real_kinect_scene_voxelised_then_normals_find_the_table(real_data):
     assert (np.einsum("ij,ij->i", -vox.points, normals) >= 0).all()  # every normal faces the camera
     assert np.median(_angle_deg(normals[table], plane_normal)) < 6.0
     assert np.median(curv[table]) < 0.02
+
+
+def test_knn_normals_on_a_plane_with_a_shared_tree():
+    from scipy.spatial import cKDTree
+
+    from graspkit.cloud.normals import knn_normals
+
+    rng = np.random.default_rng(1)
+    pts = np.column_stack([rng.uniform(-0.1, 0.1, (300, 2)), np.zeros(300)])
+    n = knn_normals(cKDTree(pts), pts, 10, query=np.arange(0, 300, 7))
+    assert n.shape == (43, 3)
+    np.testing.assert_allclose(np.abs(n[:, 2]), 1.0, atol=1e-9)

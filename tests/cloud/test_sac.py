@@ -514,3 +514,12 @@ def test_normals_filter_rows_only_when_the_model_uses_them():
     assert info.n_points == len(X) and mask[::3].any()
     _, mask, info = fit(Cloud(X, {"normals": N}), "plane", normal_distance_weight=0.1, rng=0)
     assert info.n_points == len(X) - len(X[::3]) and not mask[::3].any()
+
+
+def test_msac_cost_is_truncated_quadratic_in_unit_range():
+    from graspkit.cloud.sac import msac_cost
+
+    assert msac_cost(np.zeros(4), 0.01) == 0.0
+    assert msac_cost(np.full(3, 0.5), 0.01) == 1.0
+    assert msac_cost(np.array([0.005, 1.0]), 0.01) == pytest.approx((0.25 + 1.0) / 2)
+    assert msac_cost(np.zeros(0), 0.01) == 1.0
