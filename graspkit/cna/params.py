@@ -24,6 +24,7 @@ import numpy as np
 
 from .._validate import check_in_range, check_positive
 from ..errors import InvalidParameterError
+from ..workspace import Tote
 
 __all__ = [
     "DownsampleParams",
@@ -274,42 +275,15 @@ class PickParams:
 
 
 # -- stow mode -----------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class ToteGeometry:
-    """The tote's inner box in the cloud frame (thesis Fig. 3.8).
+def ToteGeometry(origin: Any = (0.0, 0.0, 0.0), size: Any = (0.60, 0.39, 0.33),
+                 east: Any = (1.0, 0.0, 0.0)) -> Tote:
+    """The tote's inner box in the cloud frame (thesis Fig. 3.8), as a :class:`graspkit.workspace.Tote`.
 
-    Parameters
-    ----------
-    origin : (3,) float
-        Centre of the inner floor (m).
-    size : (3,) float
-        Inner length along ``east``, inner width along north, inner height along ``up`` (m).
-    east : (3,) float
-        Direction of the east wall (W3) from the centre; made perpendicular to ``up``.  North is
-        ``up x east``; south (W1) and west (W4) are the opposite walls.
+    Kept for the stow-mode keyword names: ``origin`` is the centre of the inner floor (m), ``size``
+    the inner length along ``east``, width along north and height along ``up`` (m), ``east`` the
+    direction of the east wall (W3).  North is ``up x east``.
     """
-
-    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    size: tuple[float, float, float] = (0.60, 0.39, 0.33)
-    east: tuple[float, float, float] = (1.0, 0.0, 0.0)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "origin", _vec3("ToteGeometry", "origin", self.origin))
-        size = _vec3("ToteGeometry", "size", self.size)
-        if min(size) <= 0:
-            raise InvalidParameterError(f"ToteGeometry.size must be three lengths > 0 m, got {self.size!r}")
-        object.__setattr__(self, "size", size)
-        object.__setattr__(self, "east", _vec3("ToteGeometry", "east", self.east, unit_norm=True))
-
-    def axes(self, up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Unit east and north directions perpendicular to ``up`` (3,) each."""
-        u = np.asarray(up, dtype=np.float64)
-        e = np.asarray(self.east) - np.dot(self.east, u) * u
-        n = np.linalg.norm(e)
-        if n < 1e-6:
-            raise InvalidParameterError(f"ToteGeometry.east {self.east} is parallel to up {tuple(u)}")
-        e = e / n
-        return e, np.cross(u, e)
+    return Tote(inner_size=size, origin=origin, east=east)
 
 
 #: Inner box of the ARC'17 Amazon tote, about 0.60 x 0.39 x 0.33 m (the size graspkit.scene uses),
@@ -355,7 +329,7 @@ class StowParams:
     option_step_deg: float = 30.0
     option_tolerance_deg: float = 20.0
     snap_to_basis: bool = True
-    tote: ToteGeometry | None = None
+    tote: Tote | None = None
     clearance_length: float = 0.40
     wall_margin: float | None = None
 
@@ -364,11 +338,12 @@ class StowParams:
         _in_range("StowParams", "basis_tilt_deg", self.basis_tilt_deg, 0.0, 90.0, " deg")
         _in_range("StowParams", "option_step_deg", self.option_step_deg, 0.0, 90.0, " deg")
         _in_range("StowParams", "option_tolerance_deg", self.option_tolerance_deg, 0.0, 180.0, " deg")
-        if self.tote is not None and not isinstance(self.tote, ToteGeometry):
+        if self.tote is not None and not isinstance(self.tote, Tote):
             if isinstance(self.tote, Mapping):
-                object.__setattr__(self, "tote", ToteGeometry(**dict(self.tote)))
+                kw = dict(self.tote)
+                object.__setattr__(self, "tote", ToteGeometry(**kw) if "size" in kw else Tote(**kw))
             else:
-                raise InvalidParameterError(f"StowParams.tote must be a ToteGeometry or None, got {self.tote!r}")
+                raise InvalidParameterError(f"StowParams.tote must be a graspkit.workspace.Tote or None, got {self.tote!r}")
         _positive("StowParams", "clearance_length", self.clearance_length, allow_zero=True)
         if self.wall_margin is not None:
             _positive("StowParams", "wall_margin", self.wall_margin, allow_zero=True)

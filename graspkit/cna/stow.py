@@ -37,7 +37,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .params import StowParams, ToteGeometry
+from ..workspace import Tote
+from .params import StowParams
 
 __all__ = [
     "PLANAR",
@@ -168,7 +169,7 @@ def basis_options(
 
 
 def wall_clearance(
-    positions: np.ndarray, approaches: np.ndarray, up: np.ndarray, tote: ToteGeometry, length: float
+    positions: np.ndarray, approaches: np.ndarray, up: np.ndarray, tote: Tote, length: float
 ) -> np.ndarray:
     """Least distance (m) from each tool segment to the tote's four walls (negative = through).
 
@@ -185,7 +186,7 @@ def wall_clearance(
         Unit approaches (tool z).
     up : (3,) float
         Unit vector against gravity.
-    tote : ToteGeometry
+    tote : graspkit.workspace.Tote
         The tote's inner box.
     length : float
         Length of the tool body checked (m).

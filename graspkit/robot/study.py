@@ -24,6 +24,7 @@ import numpy as np
 
 from ..grasp import Grasps
 from ..transforms import pose_from_rt, rot_x, rot_z
+from ..workspace import ARC_TOTE
 from .reach import REJECT_REASONS, ReachParams, filter_reachable
 from .roll import compensate_roll
 from .workcell import Workcell, load_workcell
@@ -64,7 +65,7 @@ class StudyResult:
     reachable: dict = field(default_factory=dict)
     reasons: dict = field(default_factory=dict)
     closing_kept: dict = field(default_factory=dict)
-    tote_inner_size: tuple = (0.6, 0.39, 0.33)
+    tote_inner_size: tuple = ARC_TOTE.inner_size
 
     def fraction(self, condition: str) -> float:
         """Fraction of all (position, roll) grasps reachable under ``condition``."""

@@ -50,6 +50,7 @@ from ..cloud.types import Cloud, PointsLike, as_cloud
 from ..errors import GraspkitError, InvalidParameterError, ModelFileError, UnknownMethodError
 from ..grasp import Grasps
 from ..grippers import GripperSpec, get_gripper
+from ..workspace import Tote
 from .._validate import as_rng, check_up
 
 __all__ = ["ClutterParams", "Surface", "ClutterResult", "remove_background", "euclidean_clusters",
@@ -230,6 +231,11 @@ class ClutterParams:
             raise InvalidParameterError(f"ClutterParams.avoid_radius must be >= 0 m, got {self.avoid_radius!r}")
         object.__setattr__(self, "source_prior", tuple((str(k), float(v)) for k, v in dict(self.source_prior).items()))
 
+    @property
+    def tote(self) -> Tote:
+        """The tote given by ``tote_origin``, ``tote_size`` and ``tote_east`` (:class:`graspkit.workspace.Tote`)."""
+        return Tote(inner_size=self.tote_size, origin=self.tote_origin, east=self.tote_east)
+
     @classmethod
     def from_kwargs(cls, **kwargs: Any) -> "ClutterParams":
         """Build from keyword arguments; unknown names raise :class:`InvalidParameterError`."""
@@ -290,18 +296,9 @@ class ClutterResult:
     skipped: dict[str, str]
 
 
-def _tote_axes(params: ClutterParams, up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    e = np.asarray(params.tote_east) - np.dot(params.tote_east, up) * up
-    n = np.linalg.norm(e)
-    if n < 1e-6:
-        raise InvalidParameterError(f"ClutterParams.tote_east {params.tote_east} is parallel to up {tuple(up)}")
-    e = e / n
-    return e, np.cross(up, e)
-
-
 def heights(points: np.ndarray, up: np.ndarray, params: ClutterParams) -> np.ndarray:
     """Height of ``points`` (N, 3) above the tote floor along ``up`` (m)."""
-    return (points - np.asarray(params.tote_origin)) @ up
+    return params.tote.heights(points, up)
 
 
 def remove_background(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), params: ClutterParams | None = None,
@@ -335,16 +332,7 @@ def remove_background(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), params: 
     if params.background == "none":
         return finite
     if params.background == "tote":
-        q = np.where(finite[:, None], p, 0.0) - np.asarray(params.tote_origin)
-        east, north = _tote_axes(params, upv)
-        sx, sy, _ = params.tote_size
-        keep = (
-            finite
-            & (q @ upv > params.floor_margin)
-            & (np.abs(q @ east) < sx / 2 - params.wall_margin)
-            & (np.abs(q @ north) < sy / 2 - params.wall_margin)
-        )
-        return keep
+        return params.tote.inside(p, upv, floor_margin=params.floor_margin, wall_margin=params.wall_margin)
     return _remove_planes(p, finite, upv, params, as_rng(rng))
 
 
@@ -522,7 +510,7 @@ def clearance_mask(poses: np.ndarray, gripper: GripperSpec, obstacles: np.ndarra
         radius = gripper.max_opening / 2 + gripper.finger_thickness + pad
     # tote walls along the tool axis
     if params.background != "none":
-        east, north = _tote_axes(params, upv)
+        east, north = params.tote.axes(upv)
         steps = np.linspace(0.0, reach, 21)
         axis = P[:, None, :3, 3] - steps[None, :, None] * P[:, None, :3, 2]  # (M, S, 3)
         q = axis - np.asarray(params.tote_origin)
