@@ -1,4 +1,5 @@
-"""Shared argument validators: random generators, the ``up`` vector and numeric ranges.
+"""Shared argument validators: random generators, the ``up`` vector, numeric ranges and the
+keyword router that maps flat planner keywords to their stage dataclasses.
 
 This module sits just above :mod:`graspkit.errors` so that every layer (cloud kernels, planners,
 scene, robot) validates its arguments the same way and with the same messages.  Every check raises
@@ -8,13 +9,14 @@ scene, robot) validates its arguments the same way and with the same messages.  
 from __future__ import annotations
 
 import math
-from typing import Any
+from dataclasses import fields, replace
+from typing import Any, Iterable, Mapping
 
 import numpy as np
 
 from .errors import InvalidParameterError
 
-__all__ = ["as_rng", "check_up", "check_positive", "check_int", "check_in_range", "is_real"]
+__all__ = ["as_rng", "check_up", "check_positive", "check_int", "check_in_range", "is_real", "route_params"]
 
 
 def is_real(value: Any) -> bool:
@@ -94,3 +96,88 @@ def check_in_range(name: str, value: Any, lo: float, hi: float, unit: str = "") 
     if not is_real(value) or not (lo <= float(value) <= hi):
         raise InvalidParameterError(f"{name} must be in [{lo}, {hi}]{unit}, got {value!r}")
     return float(value)
+
+
+def route_params(
+    kwargs: Mapping[str, Any],
+    stages: Mapping[str, type],
+    *,
+    owner: str,
+    base: Mapping[str, Any] | None = None,
+    owners: Mapping[str, str] | None = None,
+    extra: Iterable[str] = (),
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Route flat planner keywords to their frozen stage dataclasses (the one keyword router).
+
+    Each keyword is one of: a stage name with a ready stage instance (``frames=FrameParams()``),
+    a field of exactly one stage (``radius=0.02``), a field of several stages that ``owners``
+    assigns to one of them, or a name in ``extra`` (passed through).  Flat fields are applied
+    on top of a given stage instance (``frames=FrameParams(), radius=0.05`` gives radius 0.05),
+    else on top of ``base[stage]``, else on the stage's defaults.
+
+    Parameters
+    ----------
+    kwargs : mapping
+        The caller's keywords.
+    stages : mapping of str to dataclass type
+        Stage name -> its parameter class, in output order.
+    owner : str
+        Planner name for messages (``"CNA"``, ``"HAF"``, ``"AGILE"``).
+    base : mapping, optional
+        Stage name -> current instance to start from (defaults: ``cls()``).
+    owners : mapping, optional
+        Field name -> stage name for fields that several stages share.
+    extra : iterable of str
+        Other names the caller accepts; returned in ``rest``.
+
+    Returns
+    -------
+    stages : dict
+        Stage name -> instance, every stage present.
+    rest : dict
+        The ``extra`` keywords that were given.
+
+    Raises
+    ------
+    InvalidParameterError
+        For an unknown name, a field several stages share with no owner, a stage given an
+        object of the wrong class, or a value its stage rejects; the message names the valid ones.
+    """
+    owners = dict(owners or {})
+    extra = set(extra)
+    homes: dict[str, list[str]] = {}
+    for stage, cls in stages.items():
+        for f in fields(cls):
+            homes.setdefault(f.name, []).append(stage)
+    given: dict[str, Any] = {}
+    flat: dict[str, dict[str, Any]] = {}
+    rest: dict[str, Any] = {}
+    for key, value in kwargs.items():
+        if key in stages:
+            if not isinstance(value, stages[key]):
+                raise InvalidParameterError(
+                    f"{owner} parameter {key}= must be a {stages[key].__name__}, got {type(value).__name__}")
+            given[key] = value
+        elif key in extra:
+            rest[key] = value
+        elif key in homes:
+            if len(homes[key]) > 1 and key not in owners:
+                raise InvalidParameterError(
+                    f"{owner} parameter {key!r} is ambiguous (a field of {', '.join(homes[key])}); "
+                    f"pass it inside a stage object, e.g. {homes[key][0]}=...")
+            flat.setdefault(owners.get(key, homes[key][0]), {})[key] = value
+        else:
+            valid = sorted({*stages, *homes, *extra})
+            raise InvalidParameterError(f"unknown {owner} parameter {key!r}; valid: {', '.join(valid)}")
+    out: dict[str, Any] = {}
+    for stage, cls in stages.items():
+        changes = flat.get(stage, {})
+        start = given.get(stage, None if base is None else base.get(stage))
+        try:
+            if start is None:
+                out[stage] = cls(**changes)
+            else:
+                out[stage] = replace(start, **changes) if changes else start
+        except TypeError as exc:
+            raise InvalidParameterError(f"bad {owner} parameter for {stage}: {exc}") from None
+    return out, rest

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from .cloud.types import PointsLike, as_points
+from .errors import InvalidParameterError
 from .grasp import Grasps
 from .grippers import GripperSpec, VACUUM
 from .transforms import frame_from_approach, pose_from_rt
@@ -23,7 +24,7 @@ def plan_centroid(
     gripper: GripperSpec = VACUUM,
     up: Any = (0.0, 0.0, 1.0),
     rng: Any = None,
-    **_: Any,
+    **params: Any,
 ) -> Grasps:
     """One grasp above the centroid, on the highest point within a cup radius, approaching along ``-up``.
 
@@ -35,7 +36,17 @@ def plan_centroid(
         Any gripper; the pose is the same.
     up : (3,) float
         Direction against gravity.
+    **params
+        None are accepted: the baseline has no parameters.
+
+    Raises
+    ------
+    InvalidParameterError
+        For any keyword parameter.
     """
+    if params:
+        raise InvalidParameterError(f"unknown centroid parameter(s) {sorted(params)}; the centroid baseline "
+                                    "takes none (valid: gripper, up, rng)")
     pts = as_points(points)
     from ._validate import check_up
 

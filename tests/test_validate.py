@@ -55,3 +55,61 @@ def test_check_int_and_range():
     for bad in [-0.1, 1.1, True, "0.5"]:
         with pytest.raises(InvalidParameterError, match=r"f must be in \[0.0, 1.0\]"):
             check_in_range("f", bad, 0.0, 1.0)
+
+
+# -- the keyword router ---------------------------------------------------------------------------
+from dataclasses import dataclass
+
+from graspkit._validate import route_params
+
+
+@dataclass(frozen=True)
+class _A:
+    x: float = 1.0
+    shared: int = 0
+
+
+@dataclass(frozen=True)
+class _B:
+    y: float = 2.0
+    shared: int = 0
+
+
+def test_route_params_routes_flat_fields_and_stage_objects():
+    stages, rest = route_params({"x": 3.0, "y": 4.0, "tag": "t"}, {"a": _A, "b": _B}, owner="T",
+                                owners={"shared": "b"}, extra=("tag",))
+    assert stages == {"a": _A(x=3.0), "b": _B(y=4.0)} and rest == {"tag": "t"}
+    stages, _ = route_params({"a": _A(x=5.0), "shared": 7}, {"a": _A, "b": _B}, owner="T", owners={"shared": "b"})
+    assert stages["a"] == _A(x=5.0) and stages["b"].shared == 7
+    # a flat field next to its stage object is applied on top of it
+    stages, _ = route_params({"a": _A(x=5.0, shared=1), "x": 6.0}, {"a": _A, "b": _B}, owner="T",
+                             owners={"shared": "b"})
+    assert stages["a"] == _A(x=6.0, shared=1)
+    base = {"a": _A(x=9.0), "b": _B()}
+    stages, _ = route_params({}, {"a": _A, "b": _B}, owner="T", base=base)
+    assert stages["a"] is base["a"]
+
+
+def test_route_params_rejects_unknown_ambiguous_and_wrong_stage_objects():
+    with pytest.raises(InvalidParameterError, match=r"unknown T parameter 'z'; valid: a, b, shared, x, y"):
+        route_params({"z": 1}, {"a": _A, "b": _B}, owner="T")
+    with pytest.raises(InvalidParameterError, match=r"'shared' is ambiguous \(a field of a, b\)"):
+        route_params({"shared": 1}, {"a": _A, "b": _B}, owner="T")
+    with pytest.raises(InvalidParameterError, match="a= must be a _A, got _B"):
+        route_params({"a": _B()}, {"a": _A, "b": _B}, owner="T")
+
+
+def test_every_planner_rejects_an_unknown_keyword():
+    from graspkit.agile.params import split_params as agile_split
+    from graspkit.cna.params import CNAParams
+    from graspkit.haf.params import split_params as haf_split
+
+    pts = np.random.default_rng(0).normal(size=(200, 3)) * 0.02
+    with pytest.raises(InvalidParameterError, match="unknown centroid parameter"):
+        plan_grasps(pts, "centroid", foo=1)
+    with pytest.raises(InvalidParameterError, match="unknown CNA parameter 'foo'"):
+        CNAParams.from_kwargs(foo=1)
+    with pytest.raises(InvalidParameterError, match="unknown HAF parameter 'foo'"):
+        haf_split({"foo": 1})
+    with pytest.raises(InvalidParameterError, match="unknown AGILE parameter 'foo'"):
+        agile_split({"foo": 1})

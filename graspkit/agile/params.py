@@ -12,10 +12,10 @@ Thesis section 3.1.2 (AGILE), Fig. 3.5 (hand geometry, cutting plane); ten Pas a
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
-from .._validate import check_int, check_positive
+from .._validate import check_int, check_positive, route_params
 from ..errors import InvalidParameterError
 
 __all__ = ["FrameParams", "CandidateParams", "AntipodalParams", "DescriptorParams", "HandleParams",
@@ -263,11 +263,15 @@ class DetectParams:
 _STAGES = (FrameParams, CandidateParams, AntipodalParams, DescriptorParams, HandleParams, DetectParams)
 
 
+_STAGE_KEYS = ("frames", "candidates", "antipodal", "descriptor", "handles", "detect")
+
+
 def split_params(params: dict[str, Any]) -> tuple[tuple[Any, ...], dict[str, Any]]:
-    """Distribute keyword parameters over the stage dataclasses.
+    """Distribute keyword parameters over the stage dataclasses (:func:`graspkit._validate.route_params`).
 
     A name that two stages share (``max_approach_angle_deg``) goes to the user-facing
-    detection stage; use ``handles=HandleParams(...)`` to set the handle one.
+    detection stage; use ``handles=HandleParams(...)`` to set the handle one.  A flat field given
+    with its stage object (``frames=FrameParams(), radius=0.05``) is applied on top of that object.
 
     Returns
     -------
@@ -275,23 +279,13 @@ def split_params(params: dict[str, Any]) -> tuple[tuple[Any, ...], dict[str, Any
         ``(FrameParams, CandidateParams, AntipodalParams, DescriptorParams, HandleParams,
         DetectParams)``.
     rest : dict
-        Names no stage knows.
+        Always empty (kept for the old signature).
+
+    Raises
+    ------
+    InvalidParameterError
+        For a name no stage knows, naming the valid ones.
     """
-    rest = dict(params)
-    given = {cls: rest.pop(key) for cls, key in zip(_STAGES, ("frames", "candidates", "antipodal", "descriptor",
-                                                             "handles", "detect")) if key in rest}
-    out = []
-    owners = {"max_approach_angle_deg": DetectParams}
-    for cls in _STAGES:
-        if cls in given:
-            if not isinstance(given[cls], cls):
-                raise InvalidParameterError(f"expected a {cls.__name__}, got {type(given[cls]).__name__}")
-            out.append(given[cls])
-            continue
-        names = {f.name for f in fields(cls)}
-        kw = {k: rest[k] for k in list(rest) if k in names and owners.get(k, cls) is cls}
-        out.append(cls(**kw))
-    used = set()
-    for cls in _STAGES:
-        used |= {f.name for f in fields(cls)}
-    return tuple(out), {k: v for k, v in rest.items() if k not in used}
+    stages, rest = route_params(params, dict(zip(_STAGE_KEYS, _STAGES)), owner="AGILE",
+                                owners={"max_approach_angle_deg": "detect"})
+    return tuple(stages[k] for k in _STAGE_KEYS), rest

@@ -22,7 +22,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .._validate import check_in_range, check_positive
+from .._validate import check_in_range, check_positive, route_params
 from ..errors import InvalidParameterError
 from ..workspace import Tote
 
@@ -553,21 +553,7 @@ class CNAParams:
         base = params if params is not None else cls()
         if not isinstance(base, CNAParams):
             raise InvalidParameterError(f"params must be a CNAParams, got {type(base).__name__}")
-        routes = cls.field_names()
-        top: dict[str, Any] = {}
-        per_stage: dict[str, dict[str, Any]] = {}
-        for key, value in kwargs.items():
-            if key == "mode" or key in _STAGES:
-                top[key] = value
-            elif key in routes:
-                per_stage.setdefault(routes[key], {})[key] = value
-            else:
-                valid = sorted(["mode", *_STAGES, *routes])
-                raise InvalidParameterError(f"unknown CNA parameter {key!r}; valid: {', '.join(valid)}")
-        for stage, changes in per_stage.items():
-            current = top.get(stage, getattr(base, stage))
-            try:
-                top[stage] = replace(current, **changes)
-            except TypeError as exc:
-                raise InvalidParameterError(f"bad CNA parameter for {stage}: {exc}") from None
-        return replace(base, **top) if top else base
+        stages, top = route_params(kwargs, _STAGES, owner="CNA", extra=("mode",),
+                                   base={name: getattr(base, name) for name in _STAGES})
+        changed = {name: obj for name, obj in stages.items() if obj is not getattr(base, name)}
+        return replace(base, **top, **changed) if top or changed else base

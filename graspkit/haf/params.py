@@ -11,11 +11,12 @@ features", IJRR 2015 (the haf_grasping defaults: 56 x 56 grid, 14 x 14 windows, 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from .._validate import route_params
 from ..errors import InvalidParameterError
 
 __all__ = ["HAFGridParams", "HAFDetectParams", "split_params", "roll_angles"]
@@ -174,31 +175,18 @@ class HAFDetectParams:
                f"blas_threads must be None or >= 1, got {self.blas_threads}")
 
 
-_STAGES = (HAFGridParams, HAFDetectParams)
-
-
 def split_params(params: dict[str, Any]) -> tuple[HAFGridParams, HAFDetectParams, dict[str, Any]]:
-    """Split flat keyword parameters into the stage dataclasses.
+    """Split flat keyword parameters into the stage dataclasses (:func:`graspkit._validate.route_params`).
 
-    Accepts ready-made ``grid=HAFGridParams(...)`` / ``detect=HAFDetectParams(...)`` too.
-    Returns the two dataclasses and the keywords that belong to neither (e.g. ``model``).
+    Accepts ready-made ``grid=HAFGridParams(...)`` / ``detect=HAFDetectParams(...)`` too; flat
+    fields are applied on top of them.  ``model`` and ``features`` are passed through in the
+    third item.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a name neither stage knows, naming the valid ones.
     """
-    params = dict(params)
-    grid = params.pop("grid", None)
-    detect = params.pop("detect", None)
-    names = [{f.name for f in fields(cls)} for cls in _STAGES]
-    g_kw = {k: params.pop(k) for k in list(params) if k in names[0]}
-    d_kw = {k: params.pop(k) for k in list(params) if k in names[1]}
-    if grid is None:
-        grid = HAFGridParams(**g_kw)
-    elif g_kw:
-        from dataclasses import replace
-        grid = replace(grid, **g_kw)
-    if detect is None:
-        detect = HAFDetectParams(**d_kw)
-    elif d_kw:
-        from dataclasses import replace
-        detect = replace(detect, **d_kw)
-    if not isinstance(grid, HAFGridParams) or not isinstance(detect, HAFDetectParams):
-        raise InvalidParameterError("grid= must be HAFGridParams and detect= must be HAFDetectParams")
-    return grid, detect, params
+    stages, rest = route_params(params, {"grid": HAFGridParams, "detect": HAFDetectParams}, owner="HAF",
+                                extra=("model", "features"))
+    return stages["grid"], stages["detect"], rest
