@@ -27,12 +27,11 @@ from __future__ import annotations
 import contextlib
 import math
 import time
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidParameterError, UnknownMethodError
+from ..errors import InvalidParameterError
 from .._validate import as_rng
 from ._sac_params import METHODS, SACInfo, SACParams, _as_int
 from ._sac_parts import _METHODS, _ProsacSampler, _UniformSampler, _resolve_model, msac_cost
