@@ -19,7 +19,7 @@ import numpy as np
 from .._validate import route_params
 from ..errors import InvalidParameterError
 
-__all__ = ["HAFGridParams", "HAFDetectParams", "split_params", "roll_angles"]
+__all__ = ["HAFGridParams", "HAFDetectParams", "split_params", "roll_angles", "grid_for_area"]
 
 
 def _check(cond: bool, msg: str) -> None:
@@ -190,3 +190,31 @@ def split_params(params: dict[str, Any]) -> tuple[HAFGridParams, HAFDetectParams
     stages, rest = route_params(params, {"grid": HAFGridParams, "detect": HAFDetectParams}, owner="HAF",
                                 extra=("model", "features"))
     return stages["grid"], stages["detect"], rest
+
+
+def grid_for_area(center: Any, area: Any, *, cell_size: float = 0.01, border_cells: int = 16) -> dict[str, Any]:
+    """HAF grid keywords that cover a whole search rectangle (e.g. a tote floor) at every roll.
+
+    Parameters
+    ----------
+    center : (3,) float
+        Centre of the rectangle in the cloud frame (m).
+    area : (2,) float
+        Its size along the closing and the jaw axis of roll 0 (m), > 0.
+    cell_size : float
+        Edge of one cell (m); HAF's default 1 cm.
+    border_cells : int
+        Extra cells around the longest side, so the windows at the rectangle's border fit.
+
+    Returns
+    -------
+    dict
+        ``grid_shape`` (square, ``ceil(max(area) / cell_size) + border_cells`` cells a side),
+        ``cell_size``, ``search_center`` and ``search_area``: keywords of :func:`graspkit.haf.plan_haf`.
+    """
+    sx, sy = (float(a) for a in np.asarray(area, dtype=float).reshape(2))
+    _check(sx > 0 and sy > 0 and np.isfinite(sx) and np.isfinite(sy),
+           f"area must be two positive lengths in m, got {area!r}")
+    n = int(np.ceil(max(sx, sy) / cell_size)) + int(border_cells)
+    return {"grid_shape": (n, n), "cell_size": float(cell_size), "search_center": tuple(center),
+            "search_area": (sx, sy)}

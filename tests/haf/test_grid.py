@@ -133,3 +133,14 @@ def test_integral_region_sums_equal_brute_force(heights: np.ndarray, data: st.Da
     c1 = data.draw(st.integers(c0 + 1, W))
     four = AH[r, r1, c1] - AH[r, r0, c1] - AH[r, r1, c0] + AH[r, r0, c0]
     assert four == pytest.approx(heights[r, r0:r1, c0:c1].sum(), abs=1e-9)
+
+
+def test_grid_for_area_covers_the_rectangle_with_a_border():
+    from graspkit.haf.params import HAFGridParams, grid_for_area
+
+    kw = grid_for_area((0.0, 0.0, 0.0), (0.60, 0.39))
+    assert kw["grid_shape"] == (76, 76) and kw["search_area"] == (0.60, 0.39)
+    assert grid_for_area((0, 0, 0), (0.2, 0.5), cell_size=0.02)["grid_shape"] == (41, 41)
+    HAFGridParams(**kw)  # valid HAF grid keywords
+    with pytest.raises(InvalidParameterError, match="area"):
+        grid_for_area((0, 0, 0), (0.0, 0.3))
