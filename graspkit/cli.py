@@ -129,7 +129,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 def _registries() -> str:
     """The registered methods and grippers, for ``--help`` (no planner is imported)."""
-    from ._planner_lookup import planner_names
+    from .planners import planner_names
     from .grippers import GRIPPERS
     from .planners import DEFAULT_GRIPPER
 

@@ -105,7 +105,7 @@ def test_help_lists_the_registered_methods_and_grippers_without_importing_planne
 
     code = ("import sys\nfrom graspkit.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
             "print('LOADED', sorted(m for m in sys.modules if m.startswith('graspkit.')))\n"
-            "from graspkit._planner_lookup import planner_names\nfrom graspkit.grippers import GRIPPERS\n"
+            "from graspkit.planners import planner_names\nfrom graspkit.grippers import GRIPPERS\n"
             "print('NAMES', ','.join(planner_names()))\nprint('GRIPPERS', ','.join(GRIPPERS))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     lines = {ln.split(" ", 1)[0]: ln.split(" ", 1)[1] for ln in out.splitlines() if ln.startswith(("LOADED", "NAMES",

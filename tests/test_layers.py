@@ -24,6 +24,7 @@ LAYERS: dict[str, int] = {
     "graspkit._cli_util": 1,  # the command lines' shared helpers: a leaf on errors alone
     "graspkit.transforms": 2,
     "graspkit.grippers": 2,
+    "graspkit.metrics": 2,
     "graspkit.grasp": 3,
     "graspkit.cloud": 4,
     "graspkit.data": 5,
@@ -35,7 +36,6 @@ LAYERS: dict[str, int] = {
     "graspkit.agile": 6,
     "graspkit.baseline": 6,
     "graspkit.planners": 7,
-    "graspkit._planner_lookup": 7,
     "graspkit.parallel": 8,
     "graspkit.robot": 8,
     "graspkit.scene": 8,

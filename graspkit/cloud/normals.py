@@ -26,10 +26,11 @@ from scipy.sparse import coo_matrix
 from scipy.spatial import cKDTree
 
 from ..errors import InvalidParameterError
-from .filters import _check_int, _check_positive, _knn, _prepare
+from .._validate import check_int, check_positive
+from .filters import _knn, _prepare
 from .types import PointsLike, _check_array, _raw_array
 
-__all__ = ["NormalParams", "estimate_normals", "orient_normals"]
+__all__ = ["NormalParams", "estimate_normals", "orient_normals", "knn_normals"]
 
 #: Fewest neighbours (the point included) that define a plane; fewer give NaN normals (as PCL).
 MIN_NEIGHBOURS = 3
@@ -76,11 +77,11 @@ class NormalParams:
 
 
 def _check_params(k: int, radius: float | None, max_nn: int | None) -> None:
-    _check_int("k", k, MIN_NEIGHBOURS)
+    check_int("k", k, MIN_NEIGHBOURS)
     if radius is not None:
-        _check_positive("radius", radius, "m")
+        check_positive("radius", radius, "m")
     if max_nn is not None:
-        _check_int("max_nn", max_nn, MIN_NEIGHBOURS)
+        check_int("max_nn", max_nn, MIN_NEIGHBOURS)
         if radius is None:
             raise InvalidParameterError("max_nn is only used with radius; for k nearest neighbours pass k")
 
@@ -366,3 +367,33 @@ def orient_normals(normals: np.ndarray, points: PointsLike, viewpoint: Sequence[
     out = nrm.copy()
     out[flip] *= -1.0
     return out
+
+
+def knn_normals(tree: cKDTree, points: np.ndarray, k: int, query: np.ndarray | None = None) -> np.ndarray:
+    """Unoriented PCA normals over the ``k`` nearest neighbours, at ``points[query]`` (all by default).
+
+    Uses a caller's KD-tree over ``points`` (the same PCA as :func:`estimate_normals`, without
+    building a second tree).
+
+    Parameters
+    ----------
+    tree : cKDTree
+        Tree over ``points``.
+    points : (N, 3) float
+    k : int
+        Neighbours per query (capped at N).
+    query : (Q,) int, optional
+        Rows of ``points`` to estimate at.
+
+    Returns
+    -------
+    (Q, 3) float
+    """
+    k = int(min(k, len(points)))
+    q = points if query is None else points[query]
+    _, idx = tree.query(q, k=k)
+    nb = points[idx.reshape(len(q), k)]
+    d = nb - nb.mean(axis=1, keepdims=True)
+    cov = np.matmul(d.transpose(0, 2, 1), d)
+    _, vecs = np.linalg.eigh(cov)
+    return vecs[:, :, 0]

@@ -27,19 +27,19 @@ from __future__ import annotations
 import contextlib
 import math
 import time
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidParameterError, UnknownMethodError
-from .models import MODELS, PreparedPoints, SACModel, make_model
+from ..errors import InvalidParameterError
+from .._validate import as_rng
+from ._sac_params import METHODS, SACInfo, SACParams, _as_int
+from ._sac_parts import _METHODS, _ProsacSampler, _UniformSampler, _resolve_model, msac_cost
+from .models import MODELS, REFIT_MAX_POINTS, PreparedPoints, even_subset
 from .types import Cloud, PointsLike, as_cloud, as_points
 
-__all__ = ["fit", "extract_models", "SACParams", "SACInfo", "METHODS", "MODEL_NAMES"]
+__all__ = ["fit", "extract_models", "SACParams", "SACInfo", "METHODS", "MODEL_NAMES", "msac_cost"]
 
-#: The seven estimators, as the thesis lists them (PCL's SAC_* constants, lower case).
-METHODS = ("ransac", "lmeds", "msac", "rransac", "rmsac", "mlesac", "prosac")
 #: Names of the built-in models.
 MODEL_NAMES = tuple(MODELS)
 
@@ -50,506 +50,10 @@ _MAX_ELEMENTS = 1 << 21
 _FIRST_BATCH = 8
 # Smallest batch once the adaptive termination says few iterations remain.
 _MIN_BATCH = 8
-# Consistency factor of LMedS: inliers are residuals within this many robust sigmas.
-_LMEDS_SIGMAS = 2.5
-# MLESAC takes the inlier threshold as this many standard deviations of the inlier Gaussian.
-_MLESAC_SIGMAS = 2.0
-# MLESAC fits its mixing ratio by EM on a random subset of this many points.
-_MLESAC_EM_POINTS = 2048
 # Hypotheses x points per residual block of the blocked scoring (cache-sized temporaries).
 _BLOCK_ELEMENTS = 1 << 16
 # A refit is kept when its cost is at most this much (relative) worse than the best hypothesis.
 _REFIT_TOLERANCE = 0.02
-# The least-squares refit uses at most this many inliers (evenly spaced in input order).
-_REFIT_MAX_POINTS = 50_000
-
-
-# ----------------------------------------------------------------------------------------------
-# parameters and result info
-# ----------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class SACParams:
-    """Settings of the sample-consensus kernel.
-
-    Parameters
-    ----------
-    method : str
-        One of :data:`METHODS`; the thesis uses ``"prosac"``.
-    threshold : float
-        Inlier threshold on the residual, metres (for models mixing in the normal angle, on the
-        weighted mix).  LMedS does not use it: it derives its own from the robust sigma.
-    max_iterations : int
-        Most hypotheses scored (PCL ``setMaxIterations``; 1000 like PCL's default).
-    confidence : float in (0, 1)
-        Probability of having drawn at least one all-inlier sample when the loop stops.
-    batch_size : int
-        Most hypotheses drawn and scored per NumPy call.  Batches start at 8 and double up to
-        this size, the adaptive termination being checked between batches (measured: see
-        ``docs/sac.md``).
-    max_draws : int or None
-        Hard cap on minimal samples drawn, degenerate ones included; default
-        ``10 * max_iterations`` (PCL's ``max_skip``).
-    min_inliers : int or None
-        Fewest inliers of an accepted model; default ``min_samples + 1``.
-    refit : bool
-        Least-squares refit on the inliers, then recount (up to ``refit_rounds`` times).
-    refit_rounds : int
-    pretest_size : int
-        ``d`` of the T(d,d) pre-test of RRANSAC / RMSAC (1 is Matas & Chum's optimum).
-    em_iterations : int
-        EM steps on the mixing ratio per MLESAC hypothesis.
-
-    References
-    ----------
-    Thesis section 3.1.3.
-    """
-
-    method: str = "prosac"
-    threshold: float = 0.01
-    max_iterations: int = 1000
-    confidence: float = 0.99
-    batch_size: int = 64
-    max_draws: int | None = None
-    min_inliers: int | None = None
-    refit: bool = True
-    refit_rounds: int = 3
-    pretest_size: int = 1
-    em_iterations: int = 5
-
-    def __post_init__(self) -> None:
-        method = str(self.method).lower()
-        if method not in METHODS:
-            raise UnknownMethodError(f"unknown sample-consensus method {self.method!r}; valid: {list(METHODS)}")
-        object.__setattr__(self, "method", method)
-        thr = _as_float(self.threshold, "threshold")
-        if not (math.isfinite(thr) and thr > 0):
-            raise InvalidParameterError(f"threshold must be a finite distance > 0 (metres), got {self.threshold!r}")
-        object.__setattr__(self, "threshold", thr)
-        conf = _as_float(self.confidence, "confidence")
-        if not 0.0 < conf < 1.0:
-            raise InvalidParameterError(f"confidence must be in the open interval (0, 1), got {self.confidence!r}")
-        object.__setattr__(self, "confidence", conf)
-        for name, lo in (("max_iterations", 1), ("batch_size", 1), ("refit_rounds", 0), ("pretest_size", 1), ("em_iterations", 1)):
-            object.__setattr__(self, name, _as_int(getattr(self, name), name, lo))
-        if self.max_draws is not None:
-            object.__setattr__(self, "max_draws", _as_int(self.max_draws, "max_draws", 1))
-        if self.min_inliers is not None:
-            object.__setattr__(self, "min_inliers", _as_int(self.min_inliers, "min_inliers", 1))
-
-    @property
-    def draws_cap(self) -> int:
-        """The hard cap on drawn samples."""
-        return self.max_draws if self.max_draws is not None else 10 * self.max_iterations
-
-
-def _as_float(value: Any, name: str) -> float:
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise InvalidParameterError(f"{name} must be a number, got {value!r}") from None
-
-
-def _as_int(value: Any, name: str, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) and not (
-        isinstance(value, float) and value.is_integer()
-    ):
-        raise InvalidParameterError(f"{name} must be an integer >= {lo}, got {value!r}")
-    if int(value) < lo:
-        raise InvalidParameterError(f"{name} must be an integer >= {lo}, got {value!r}")
-    return int(value)
-
-
-@dataclass(frozen=True)
-class SACInfo:
-    """What a :func:`fit` did.
-
-    Attributes
-    ----------
-    method, model : str
-    iterations : int
-        Hypotheses generated from non-degenerate samples (pre-test rejects included).
-    n_inliers : int
-        Inliers of the returned model (0 when none was found).
-    score : float
-        Higher is better: minus the method's cost (inlier count for RANSAC / RRANSAC / PROSAC,
-        minus the truncated quadratic sum for MSAC / RMSAC, minus the squared median residual for
-        LMedS, the log-likelihood for MLESAC).
-    reason : str
-        Why the loop stopped, or why there is no model.
-    elapsed_s : float
-        Wall time of the call, seconds.
-    draws : int
-        Minimal samples drawn, degenerate ones included.
-    n_evaluated : int
-        Hypotheses scored on the whole cloud (fewer than ``iterations`` for RRANSAC / RMSAC).
-    n_points : int
-        Finite points considered.
-    threshold : float
-        Inlier threshold used for the returned mask (LMedS: derived, ``2.5 * sigma``).
-    sigma : float
-        LMedS robust sigma, MLESAC inlier sigma (metres); NaN otherwise.
-    inlier_ratio : float
-        ``n_inliers / n_points``.
-    converged : bool
-        Stopped by the adaptive termination (not by ``max_iterations`` or the draw cap).
-    refined : bool
-        The least-squares refit was kept.
-    found : bool
-        A model was returned.
-    extra : dict
-        Estimator specifics: PROSAC's final sampling-set size ``sampling_set``.
-    """
-
-    method: str
-    iterations: int
-    n_inliers: int
-    score: float
-    reason: str
-    elapsed_s: float
-    model: str = ""
-    draws: int = 0
-    n_evaluated: int = 0
-    n_points: int = 0
-    threshold: float = float("nan")
-    sigma: float = float("nan")
-    inlier_ratio: float = 0.0
-    converged: bool = False
-    refined: bool = False
-    found: bool = False
-    extra: dict[str, Any] = field(default_factory=dict)
-
-
-# ----------------------------------------------------------------------------------------------
-# costs
-# ----------------------------------------------------------------------------------------------
-class _Cost:
-    """Cost of hypotheses from their residuals; lower is better.
-
-    A blockable cost is a sum over points: the kernel feeds it ``(H, B)`` residual blocks
-    (:meth:`block`) and adds up the partial costs, so no ``(H, N)`` array is ever formed.
-    """
-
-    blockable = True
-
-    def __init__(self, threshold: float, n_points: int, min_samples: int, extent: float, sp: SACParams) -> None:
-        self.threshold = threshold
-        self.n = n_points
-        self.p = min_samples
-        self.extent = extent
-        self.sp = sp
-        self.sigma = float("nan")
-
-    def start(self, arr: np.ndarray, mdl: Any, rng: np.random.Generator, prep: PreparedPoints) -> None:
-        """Per-batch setup before the blocks of ``arr``'s residuals arrive."""
-
-    def block(self, R: np.ndarray) -> np.ndarray:
-        """``(H,)`` partial costs of a residual block; may overwrite ``R``."""
-        raise InvalidParameterError("abstract cost")  # pragma: no cover
-
-    def inlier_threshold(self, r: np.ndarray) -> float:
-        """Threshold for the inlier mask of one model with residuals ``r (N,)``."""
-        return self.threshold
-
-    def buffer(self, name: str, shape: tuple[int, ...], dtype: Any) -> np.ndarray:
-        """A reusable C-contiguous scratch array of ``shape`` (contents undefined)."""
-        bufs = self.__dict__.setdefault("_buffers", {})
-        size = int(np.prod(shape))
-        buf = bufs.get(name)
-        if buf is None or buf.size < size or buf.dtype != np.dtype(dtype):
-            buf = np.empty(size, dtype=dtype)
-            bufs[name] = buf
-        return buf[:size].reshape(shape)
-
-
-class _CountCost(_Cost):
-    """RANSAC: minus the number of residuals within the threshold."""
-
-    def block(self, R: np.ndarray) -> np.ndarray:
-        mask = np.less_equal(R, self.threshold, out=self.buffer("mask", R.shape, bool))
-        return -np.count_nonzero(mask, axis=1).astype(np.float64)
-
-
-class _TruncatedQuadraticCost(_Cost):
-    """MSAC: ``sum(min(r^2, t^2))``."""
-
-    def block(self, R: np.ndarray) -> np.ndarray:
-        np.minimum(R, self.threshold, out=R)
-        R *= R
-        return R.sum(axis=1)
-
-
-class _MedianCost(_Cost):
-    """LMedS: the median squared residual; inliers within 2.5 robust sigmas.
-
-    Not blockable: each hypothesis needs its full residual row for the median.
-    """
-
-    blockable = False
-
-    def block(self, R: np.ndarray) -> np.ndarray:
-        k = (R.shape[1] - 1) // 2
-        R.partition(k, axis=1)
-        med = R[:, k]
-        return med * med
-
-    def inlier_threshold(self, r: np.ndarray) -> float:
-        k = (len(r) - 1) // 2
-        med_sq = float(np.partition(r, k)[k]) ** 2
-        dof = max(self.n - self.p, 1)
-        self.sigma = 1.4826 * (1.0 + 5.0 / dof) * math.sqrt(med_sq)
-        return max(_LMEDS_SIGMAS * self.sigma, 1e-12)
-
-
-class _MLECost(_Cost):
-    """MLESAC: minus the log-likelihood of an inlier Gaussian + outlier uniform mixture.
-
-    The Gaussian has ``sigma = threshold / 2``; the uniform spans the cloud's bounding-box diagonal.
-    Each hypothesis's mixing ratio ``gamma`` is fitted by EM (``em_iterations`` steps from 0.5)
-    on a fixed random subset of at most 2048 points; the log-likelihood sums over all points.
-    """
-
-    def __init__(self, *args: Any) -> None:
-        super().__init__(*args)
-        self.sigma = self.threshold / _MLESAC_SIGMAS
-        self.uniform = 1.0 / max(self.extent, 10.0 * self.threshold)
-        self.gamma = np.full((1, 1), 0.5)
-        self.subset: PreparedPoints | None = None
-
-    def _density(self, R: np.ndarray) -> np.ndarray:
-        """In place: the inlier Gaussian density of residuals ``R``."""
-        s = self.sigma
-        R *= 1.0 / s
-        R *= R
-        R *= -0.5
-        # exp(-40) is ~1e-17 of the peak, negligible beside the uniform term; clamping keeps exp
-        # off its (many times slower) underflow path for far outliers
-        np.maximum(R, -40.0, out=R)
-        np.exp(R, out=R)
-        R *= 1.0 / (math.sqrt(2.0 * math.pi) * s)
-        return R
-
-    def start(self, arr: np.ndarray, mdl: Any, rng: np.random.Generator, prep: PreparedPoints) -> None:
-        if self.subset is None:
-            n_sub = min(prep.n, _MLESAC_EM_POINTS)
-            idx = np.sort(rng.choice(prep.n, size=n_sub, replace=False)) if n_sub < prep.n else np.arange(prep.n)
-            self.subset = PreparedPoints(prep.points[idx], None if prep.normals is None else prep.normals[idx])
-        G = self._density(mdl.residuals(arr, self.subset))
-        u = self.uniform
-        gamma = np.full((len(arr), 1), 0.5)
-        work = np.empty_like(G)
-        for _ in range(self.sp.em_iterations):
-            # responsibilities p_in = g G / (g G + (1 - g) u); gamma = mean(p_in)
-            np.multiply(G, gamma, out=work)
-            work += (1.0 - gamma) * u
-            np.divide(G, work, out=work)
-            gamma = gamma * work.mean(axis=1, keepdims=True)
-        self.gamma = np.clip(gamma, 0.0, 1.0)
-
-    def block(self, R: np.ndarray) -> np.ndarray:
-        G = self._density(R)
-        G *= self.gamma
-        G += (1.0 - self.gamma) * self.uniform
-        np.log(G, out=G)
-        return -G.sum(axis=1)
-
-
-@dataclass(frozen=True)
-class _Method:
-    sampler: str  # "uniform" or "prosac"
-    cost: type[_Cost]
-    pretest: bool = False
-
-
-_METHODS: dict[str, _Method] = {
-    "ransac": _Method("uniform", _CountCost),
-    "msac": _Method("uniform", _TruncatedQuadraticCost),
-    "lmeds": _Method("uniform", _MedianCost),
-    "mlesac": _Method("uniform", _MLECost),
-    "rransac": _Method("uniform", _CountCost, pretest=True),
-    "rmsac": _Method("uniform", _TruncatedQuadraticCost, pretest=True),
-    "prosac": _Method("prosac", _CountCost),
-}
-
-
-# ----------------------------------------------------------------------------------------------
-# samplers
-# ----------------------------------------------------------------------------------------------
-def _distinct_samples(rng: np.random.Generator, h: int, s: int, n: np.ndarray | int) -> np.ndarray:
-    """``(h, s)`` indices, distinct within each row, uniform in ``[0, n)`` (``n`` per row or shared).
-
-    Vectorised over rows; the loop runs over the ``s`` sample slots only.
-    """
-    picked = np.empty((h, 0), dtype=np.intp)
-    for j in range(s):
-        r = (rng.random(h) * (np.asarray(n) - j)).astype(np.intp)
-        for i in range(j):  # shift past the earlier picks, in ascending order
-            r += r >= picked[:, i]
-        picked = np.sort(np.column_stack([picked, r]), axis=1)
-    return picked
-
-
-class _UniformSampler:
-    def __init__(self, n_points: int, s: int) -> None:
-        self.n, self.s = n_points, s
-
-    def draw(self, rng: np.random.Generator, h: int, t0: int) -> np.ndarray:
-        return _distinct_samples(rng, h, self.s, self.n)
-
-    def set_size(self, t: int) -> int:
-        return self.n
-
-
-class _ProsacSampler:
-    """PROSAC: the t-th sample comes from the top ``n(t)`` points of the ranking.
-
-    The growth follows Chum & Matas' schedule ``T_n = T_N * C(n, m) / C(N, m)`` with
-    ``T_N = max_iterations``: ``n(t)`` is the largest ``n`` with ``T_n <= t``, so the sampling set
-    grows from the best-ranked points to the whole cloud by the last iteration, where PROSAC
-    becomes RANSAC.  (The paper rounds ``T'_n`` up, letting ``n`` grow by at most one point per
-    draw, which with 10^4-10^5 points would confine a 1000-iteration run to the top 0.1 %.)
-    """
-
-    def __init__(self, keys: np.ndarray, s: int, t_n: int) -> None:
-        self.keys = keys  # lower = better
-        self.N, self.s, self.t_n = len(keys), s, max(int(t_n), 1)
-        self.order = np.empty(0, dtype=np.intp)
-
-    def _log_growth(self, n: np.ndarray) -> np.ndarray:
-        """``log(C(n, m) / C(N, m))`` for float ``n >= m``."""
-        out = np.zeros_like(n)
-        for i in range(self.s):
-            out += np.log((n - i) / (self.N - i))
-        return out
-
-    def sizes(self, t: np.ndarray) -> np.ndarray:
-        """``n(t)`` for draws ``t`` (1-based): the largest ``n`` with ``T_n <= t`` (bisection)."""
-        target = np.log(np.minimum(np.asarray(t, dtype=np.float64), self.t_n) / self.t_n)
-        lo = np.full(target.shape, float(self.s))  # invariant: T_lo <= t or lo == m
-        hi = np.full(target.shape, float(self.N))
-        done = self._log_growth(hi) <= target
-        lo[done] = hi[done]
-        while np.any(hi - lo > 1):
-            mid = np.floor(0.5 * (lo + hi))
-            ok = self._log_growth(mid) <= target
-            lo = np.where(ok, mid, lo)
-            hi = np.where(ok, hi, mid)
-        return lo.astype(np.intp)
-
-    def set_size(self, t: int) -> int:
-        """``n(t)`` for the t-th draw."""
-        return int(self.sizes(np.array([max(t, 1)]))[0])
-
-    def top(self, n: int) -> np.ndarray:
-        """Indices of the ``n`` best-ranked points, best first (sorted lazily)."""
-        if n > len(self.order):
-            k = min(self.N, max(n, 2 * len(self.order)))
-            if k >= self.N:
-                self.order = np.argsort(self.keys)
-            else:  # only the top k need an order: partition first (deterministic, not stable)
-                part = np.argpartition(self.keys, k - 1)[:k]
-                self.order = part[np.argsort(self.keys[part])]
-        return self.order[:n]
-
-    def draw(self, rng: np.random.Generator, h: int, t0: int) -> np.ndarray:
-        n_rows = self.sizes(np.arange(t0 + 1, t0 + h + 1))
-        order = self.top(int(n_rows[-1]))
-        return order[_distinct_samples(rng, h, self.s, n_rows)]
-
-
-# ----------------------------------------------------------------------------------------------
-# user-model adapter
-# ----------------------------------------------------------------------------------------------
-class _UserModel:
-    """Wraps a duck-typed user model (one sample / one model per call) for the batched kernel."""
-
-    def __init__(self, model: Any) -> None:
-        for attr in ("min_samples", "estimate", "residuals"):
-            if not hasattr(model, attr):
-                raise InvalidParameterError(
-                    f"model object {model!r} lacks {attr!r}; a model needs min_samples, estimate(sample_points, "
-                    f"sample_normals=None) and residuals(params, points, normals=None)"
-                )
-        self.model = model
-        self.min_samples = _as_int(model.min_samples, "model.min_samples", 1)
-        self.needs_normals = bool(getattr(model, "needs_normals", False))
-        self.uses_normals = True  # passed on whenever given: the kernel cannot tell
-        self.name = str(getattr(model, "name", type(model).__name__))
-
-    def estimate(self, P: np.ndarray, Nm: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        out = np.empty(len(P), dtype=object)
-        valid = np.zeros(len(P), dtype=bool)
-        degenerate = getattr(self.model, "is_degenerate", None)
-        for h in range(len(P)):  # user models are not batched
-            if degenerate is not None and degenerate(P[h]):
-                continue
-            res = self.model.estimate(P[h], None if Nm is None else Nm[h])
-            if res is None or res is False:
-                continue
-            if res is True:
-                res = getattr(self.model, "params", None)
-                if res is None:
-                    continue
-            out[h], valid[h] = res, True
-        return out, valid
-
-    def residuals(self, arr: np.ndarray, prep: PreparedPoints, out: np.ndarray | None = None) -> np.ndarray:
-        res = np.empty((len(arr), prep.n)) if out is None else out
-        for h, p in enumerate(arr):  # user models score one hypothesis per call
-            res[h] = np.abs(np.asarray(self.model.residuals(p, prep.points, prep.normals), dtype=np.float64).reshape(prep.n))
-        return res
-
-    def refit(self, pts: np.ndarray, nrm: np.ndarray | None, init: Any) -> Any:
-        fn = getattr(self.model, "refit", None)
-        return None if fn is None else fn(pts, nrm, init)
-
-    def from_array(self, p: Any) -> Any:
-        return p
-
-    def to_row(self, p: Any) -> np.ndarray:
-        out = np.empty(1, dtype=object)
-        out[0] = p
-        return out
-
-
-class _BuiltinModel:
-    """Thin view of a :class:`SACModel` with the kernel's calling convention."""
-
-    def __init__(self, model: SACModel) -> None:
-        self.model = model
-        self.min_samples = model.min_samples
-        self.needs_normals = model.needs_normals
-        self.uses_normals = model.needs_normals or float(getattr(model, "normal_distance_weight", 0.0)) > 0.0
-        self.name = model.name
-
-    def estimate(self, P: np.ndarray, Nm: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        return self.model.estimate(P, Nm)
-
-    def residuals(self, arr: np.ndarray, prep: PreparedPoints, out: np.ndarray | None = None) -> np.ndarray:
-        return self.model._residuals_batch(arr, prep, out)
-
-    def refit(self, pts: np.ndarray, nrm: np.ndarray | None, init: Any) -> Any:
-        return self.model.refit(pts, nrm, init=init)
-
-    def from_array(self, row: np.ndarray) -> Any:
-        return self.model.from_array(row)
-
-    def to_row(self, p: Any) -> np.ndarray:
-        return np.asarray(p.as_array(), dtype=np.float64)
-
-
-def _resolve_model(model: Any, model_kwargs: dict[str, Any]) -> _BuiltinModel | _UserModel:
-    if isinstance(model, str):
-        return _BuiltinModel(make_model(model, **model_kwargs))
-    if model_kwargs:
-        raise InvalidParameterError(
-            f"model options {sorted(model_kwargs)} only apply to a model given by name; configure the "
-            f"model object {model!r} instead"
-        )
-    if isinstance(model, SACModel):
-        return _BuiltinModel(model)
-    if isinstance(model, type) and issubclass(model, SACModel):
-        return _BuiltinModel(model())
-    return _UserModel(model)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -750,7 +254,6 @@ def fit(
     else:
         raise InvalidParameterError(f"sac_params must be a SACParams, got {type(sac_params).__name__}")
     mdl = _resolve_model(model, model_kwargs)
-    from ..planners import as_rng
 
     gen = as_rng(rng)
     pts, nrm, sc, index, n_in, curv = _prepare_inputs(points, normals, scores, mdl.needs_normals, mdl.uses_normals)
@@ -895,8 +398,8 @@ def _fit_prepared(
             if np.count_nonzero(inliers) <= s:
                 break
             sel = np.flatnonzero(inliers)
-            if len(sel) > _REFIT_MAX_POINTS:
-                sel = sel[np.linspace(0, len(sel) - 1, _REFIT_MAX_POINTS).astype(np.intp)]
+            if len(sel) > REFIT_MAX_POINTS["inliers"]:
+                sel = sel[even_subset(len(sel), REFIT_MAX_POINTS["inliers"])]
             new = mdl.refit(pts[sel], None if nrm is None else nrm[sel], mdl.from_array(cur_row[0]))
             if new is None:
                 break
@@ -1000,7 +503,6 @@ def extract_models(
     ----------
     Thesis section 3.1.3 (the most prominent plane or cylinder of an object).
     """
-    from ..planners import as_rng
 
     gen = as_rng(rng)
     cloud = as_cloud(points)
@@ -1054,4 +556,3 @@ _FIT_KEYS = {
     "refit",
     "sac_params",
 }
-

@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import GraspkitError, InvalidParameterError
 from ..grasp import Grasps
 from ..grippers import GripperSpec, get_gripper
-from ..planners import as_rng
+from .._validate import as_rng
 from ..transforms import matrix_from_axis_angle
 from . import reasons as R
 from .markdown import results_markdown
@@ -325,8 +325,7 @@ def _planner_callable(planner: str | Callable[..., Grasps], planner_params: Mapp
         return name, run
     if not isinstance(planner, str):
         raise InvalidParameterError(f"planner must be a method name or a callable, got {type(planner).__name__}")
-    from .._planner_lookup import get_planner
-    from ..planners import plan_grasps
+    from ..planners import get_planner, plan_grasps
 
     get_planner(planner)  # fail early with UnknownMethodError
 

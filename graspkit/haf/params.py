@@ -11,14 +11,15 @@ features", IJRR 2015 (the haf_grasping defaults: 56 x 56 grid, 14 x 14 windows, 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from .._validate import route_params
 from ..errors import InvalidParameterError
 
-__all__ = ["HAFGridParams", "HAFDetectParams", "split_params", "roll_angles"]
+__all__ = ["HAFGridParams", "HAFDetectParams", "split_params", "roll_angles", "grid_for_area"]
 
 
 def _check(cond: bool, msg: str) -> None:
@@ -174,31 +175,46 @@ class HAFDetectParams:
                f"blas_threads must be None or >= 1, got {self.blas_threads}")
 
 
-_STAGES = (HAFGridParams, HAFDetectParams)
-
-
 def split_params(params: dict[str, Any]) -> tuple[HAFGridParams, HAFDetectParams, dict[str, Any]]:
-    """Split flat keyword parameters into the stage dataclasses.
+    """Split flat keyword parameters into the stage dataclasses (:func:`graspkit._validate.route_params`).
 
-    Accepts ready-made ``grid=HAFGridParams(...)`` / ``detect=HAFDetectParams(...)`` too.
-    Returns the two dataclasses and the keywords that belong to neither (e.g. ``model``).
+    Accepts ready-made ``grid=HAFGridParams(...)`` / ``detect=HAFDetectParams(...)`` too; flat
+    fields are applied on top of them.  ``model`` and ``features`` are passed through in the
+    third item.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a name neither stage knows, naming the valid ones.
     """
-    params = dict(params)
-    grid = params.pop("grid", None)
-    detect = params.pop("detect", None)
-    names = [{f.name for f in fields(cls)} for cls in _STAGES]
-    g_kw = {k: params.pop(k) for k in list(params) if k in names[0]}
-    d_kw = {k: params.pop(k) for k in list(params) if k in names[1]}
-    if grid is None:
-        grid = HAFGridParams(**g_kw)
-    elif g_kw:
-        from dataclasses import replace
-        grid = replace(grid, **g_kw)
-    if detect is None:
-        detect = HAFDetectParams(**d_kw)
-    elif d_kw:
-        from dataclasses import replace
-        detect = replace(detect, **d_kw)
-    if not isinstance(grid, HAFGridParams) or not isinstance(detect, HAFDetectParams):
-        raise InvalidParameterError("grid= must be HAFGridParams and detect= must be HAFDetectParams")
-    return grid, detect, params
+    stages, rest = route_params(params, {"grid": HAFGridParams, "detect": HAFDetectParams}, owner="HAF",
+                                extra=("model", "features"))
+    return stages["grid"], stages["detect"], rest
+
+
+def grid_for_area(center: Any, area: Any, *, cell_size: float = 0.01, border_cells: int = 16) -> dict[str, Any]:
+    """HAF grid keywords that cover a whole search rectangle (e.g. a tote floor) at every roll.
+
+    Parameters
+    ----------
+    center : (3,) float
+        Centre of the rectangle in the cloud frame (m).
+    area : (2,) float
+        Its size along the closing and the jaw axis of roll 0 (m), > 0.
+    cell_size : float
+        Edge of one cell (m); HAF's default 1 cm.
+    border_cells : int
+        Extra cells around the longest side, so the windows at the rectangle's border fit.
+
+    Returns
+    -------
+    dict
+        ``grid_shape`` (square, ``ceil(max(area) / cell_size) + border_cells`` cells a side),
+        ``cell_size``, ``search_center`` and ``search_area``: keywords of :func:`graspkit.haf.plan_haf`.
+    """
+    sx, sy = (float(a) for a in np.asarray(area, dtype=float).reshape(2))
+    _check(sx > 0 and sy > 0 and np.isfinite(sx) and np.isfinite(sy),
+           f"area must be two positive lengths in m, got {area!r}")
+    n = int(np.ceil(max(sx, sy) / cell_size)) + int(border_cells)
+    return {"grid_shape": (n, n), "cell_size": float(cell_size), "search_center": tuple(center),
+            "search_area": (sx, sy)}

@@ -1,11 +1,11 @@
-"""Looking planners up by name from above the registry."""
+"""Looking planners up by name in the registry."""
 
 from __future__ import annotations
 
 import pytest
 
 from graspkit import planners
-from graspkit._planner_lookup import get_planner, planner_names
+from graspkit.planners import get_planner, planner_names
 from graspkit.errors import UnknownMethodError
 
 
