@@ -20,6 +20,7 @@ __all__ = [
     "ModelFileError",
     "GraspkitWarning",
     "UnitsWarning",
+    "ExtraDataWarning",
 ]
 
 
@@ -73,3 +74,7 @@ class GraspkitWarning(UserWarning):
 
 class UnitsWarning(GraspkitWarning):
     """Coordinates that look like millimetres where metres are expected."""
+
+
+class ExtraDataWarning(GraspkitWarning):
+    """A file whose data holds more rows than its header declares (the extra rows are ignored)."""

@@ -17,9 +17,9 @@ Thesis section 3.1 (the vision pipeline hands PCL clouds to the planners).
 
 from __future__ import annotations
 
-import logging
 import re
 import struct
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,7 +29,7 @@ import numpy as np
 # new place for out-of-bounds bugs on corrupt input.
 import lzf
 
-from ..errors import CloudFormatError, InvalidParameterError
+from ..errors import CloudFormatError, ExtraDataWarning, InvalidParameterError
 
 __all__ = ["parse_pcd", "encode_pcd", "PCD_ENCODINGS"]
 
@@ -49,7 +49,7 @@ _MAX_HEADER = 1 << 20
 #: never expands more than ~88x; anything claiming more is corrupt (and not worth allocating).
 _LZF_MAX_RATIO = 100
 
-_log = logging.getLogger(__name__)
+_INT_RE = re.compile(r"^-?[0-9]+$")
 _DATA_RE = re.compile(rb"^[ \t]*DATA[ \t]+([^\r\n]*)\r?\n", re.MULTILINE)
 _PACKED_COLOUR = ("rgb", "rgba")
 
@@ -85,13 +85,34 @@ def _fail(fname: str, msg: str) -> CloudFormatError:
     return CloudFormatError(f"{fname}: {msg}")
 
 
+def strict_int(fname: str, key: str, v: str) -> int:
+    """A header integer: ASCII digits with an optional ``-`` only (no ``+``, ``_`` or spaces)."""
+    if not _INT_RE.match(v):
+        raise _fail(fname, f"{key} value {v!r} is not an integer (plain decimal digits expected)")
+    return int(v)
+
+
+def warn_extra_rows(fname: str, what: str, n: int, rows: float) -> None:
+    """The one warning of PCD and PLY readers for data rows beyond the header's count."""
+    warnings.warn(f"{fname}: {what} says {n} but the data has {rows:g} rows; the rows after the "
+                  f"first {n} are ignored", ExtraDataWarning, stacklevel=4)
+
+
+def check_viewpoint(fname: str, vp: np.ndarray, what: str = "VIEWPOINT") -> np.ndarray:
+    """A ``tx ty tz qw qx qy qz`` viewpoint: 7 finite numbers with a non-zero quaternion."""
+    if vp.shape != (7,) or not np.isfinite(vp).all():
+        raise _fail(fname, f"{what} must be 7 finite numbers (tx ty tz qw qx qy qz), got {vp.size}")
+    norm = float(np.linalg.norm(vp[3:]))
+    if norm < 1e-6:
+        raise _fail(fname, f"{what} quaternion qw qx qy qz = {' '.join(f'{v:g}' for v in vp[3:])} has "
+                    "norm 0; a rotation needs a unit quaternion (identity: 1 0 0 0)")
+    return vp
+
+
 def _ints(fname: str, key: str, values: list[str], *, minimum: int = 0) -> list[int]:
     out = []
     for v in values:
-        try:
-            i = int(v)
-        except ValueError:
-            raise _fail(fname, f"{key} value {v!r} is not an integer") from None
+        i = strict_int(fname, key, v)
         if i < minimum:
             raise _fail(fname, f"{key} value {i} must be >= {minimum}")
         out.append(i)
@@ -162,6 +183,9 @@ def _parse_header(raw: bytes, fname: str) -> _Header:
         return vals[0]
 
     width, height, points = single("WIDTH"), single("HEIGHT"), single("POINTS")
+    if width is None and height is not None:
+        raise _fail(fname, f"the PCD header has HEIGHT {height} but no WIDTH line (PCD needs WIDTH "
+                    "with HEIGHT)")
     if height is None:
         height = 1
     if width is None:
@@ -179,9 +203,7 @@ def _parse_header(raw: bytes, fname: str) -> _Header:
             vp = np.array([float(v) for v in entries["VIEWPOINT"]], dtype=np.float64)
         except ValueError:
             raise _fail(fname, f"VIEWPOINT {' '.join(entries['VIEWPOINT'])!r} is not 7 numbers") from None
-        if vp.shape != (7,) or not np.isfinite(vp).all():
-            raise _fail(fname, f"VIEWPOINT must be 7 finite numbers (tx ty tz qw qx qy qz), got {vp.size}")
-        viewpoint = vp
+        viewpoint = check_viewpoint(fname, vp)
     return _Header(fields, width, height, points, viewpoint, data_kind, m.end())
 
 
@@ -228,7 +250,7 @@ def _ascii_columns(text: str, fields: list[_Field], n: int, ncols: int, fname: s
     if values is None:
         tokens = text.split()
         if len(tokens) > n * ncols and cut:
-            return _more_rows(text, fields, n, ncols, fname)
+            return _more_rows(text, fields, n, ncols, fname, len(tokens))
         if len(tokens) != n * ncols:
             _count_error(text, len(tokens), n, ncols, fname)
         table = np.array(tokens, dtype=str).reshape(n, ncols) if n else np.zeros((0, ncols), str)
@@ -248,7 +270,7 @@ def _ascii_columns(text: str, fields: list[_Field], n: int, ncols: int, fname: s
                 raise _fail(fname, f"field {f.name!r} (TYPE {f.type} SIZE {f.size}) has a bad value {bad!r}") from None
         return cols
     if values.size > n * ncols and cut:
-        return _more_rows(text, fields, n, ncols, fname)
+        return _more_rows(text, fields, n, ncols, fname, values.size)
     if values.size != n * ncols:
         _count_error(text, values.size, n, ncols, fname)
     table = values.reshape(n, ncols)
@@ -278,10 +300,11 @@ def _ascii_columns(text: str, fields: list[_Field], n: int, ncols: int, fname: s
     return cols
 
 
-def _more_rows(text: str, fields: list[_Field], n: int, ncols: int, fname: str) -> list[np.ndarray]:
+def _more_rows(text: str, fields: list[_Field], n: int, ncols: int, fname: str,
+               nvalues: int) -> list[np.ndarray]:
     # As PCL: read the POINTS first rows and ignore the rest (haf's pcd4..pcd9 have such rows).
     cols = _ascii_columns(_first_rows(text, n), fields, n, ncols, fname, cut=False)
-    _log.warning("%s: POINTS says %d; the rows after it are ignored", fname, n)
+    warn_extra_rows(fname, "POINTS", n, nvalues / ncols if ncols else 0)
     return cols
 
 
@@ -332,7 +355,7 @@ def _decode_binary(raw: bytes, h: _Header, fname: str) -> list[np.ndarray]:
     if n * row > available:
         raise _fail(fname, f"POINTS says {n} but the data has {available // row} rows ({available} bytes of {row}-byte rows)")
     if available - n * row >= row:  # as PCL: read the POINTS first rows, ignore the rest
-        _log.warning("%s: POINTS says %d but the data has %d rows; the rest is ignored", fname, n, available // row)
+        warn_extra_rows(fname, "POINTS", n, available // row)
     dtype, idx = _aos_dtype(h.fields)
     arr = np.frombuffer(raw, dtype=dtype, count=n, offset=h.data_start)
     cols: list[np.ndarray] = [np.zeros((n, 0))] * len(h.fields)

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import CloudFormatError, InvalidParameterError
+from ._pcd import check_viewpoint, strict_int, warn_extra_rows
 
 __all__ = ["parse_ply", "encode_ply", "PLY_ENCODINGS"]
 
@@ -75,10 +76,7 @@ def _parse_header(raw: bytes, fname: str):
         elif tok[0] == "element":
             if len(tok) != 3:
                 raise _fail(fname, f"bad PLY element line {line.strip()!r}")
-            try:
-                count = int(tok[2])
-            except ValueError:
-                raise _fail(fname, f"element {tok[1]!r} count {tok[2]!r} is not an integer") from None
+            count = strict_int(fname, f"element {tok[1]!r} count", tok[2])
             if count < 0:
                 raise _fail(fname, f"element {tok[1]!r} has a negative count {count}")
             elements.append(_Element(tok[1], count))
@@ -142,11 +140,15 @@ def parse_ply(raw: bytes, fname: str) -> dict:
         except UnicodeDecodeError as exc:
             raise _fail(fname, f"the ASCII data holds a non-text byte at data offset {exc.start}") from None
         ncols = len(vertex.props)
-        try:
-            values = np.fromstring(text, dtype=np.float64, sep=" ")
-        except ValueError:
-            bad = next((t for t in text.split() if not _is_number(t)), "?")
-            raise _fail(fname, f"the vertex data has a bad value {bad[:40]!r}") from None
+        values = _ascii_values(text, fname)
+        if values.size > n * ncols and idx + 1 == len(elements):
+            # as the PCD reader: read the first n rows, warn about the rest
+            ends = _line_ends(body)
+            if len(ends) >= n:
+                first = _ascii_values(text[: int(ends[n - 1]) + 1] if n else "", fname)
+                if first.size == n * ncols:
+                    warn_extra_rows(fname, "element vertex", n, values.size / ncols)
+                    values = first
         if values.size != n * ncols:
             rows = values.size / ncols
             raise _fail(fname, f"element vertex says {n} but the data has {rows:g} rows "
@@ -176,9 +178,19 @@ def parse_ply(raw: bytes, fname: str) -> dict:
             have = max(len(body) - offset, 0) // dtype.itemsize
             raise _fail(fname, f"element vertex says {n} but the data has {have} rows "
                         f"(the file is {need - len(body)} bytes short)")
+        if idx + 1 == len(elements) and len(body) - need >= dtype.itemsize > 0:
+            warn_extra_rows(fname, "element vertex", n, (len(body) - offset) // dtype.itemsize)
         arr = np.frombuffer(body, dtype=dtype, count=n, offset=offset)
         cols = {name: arr[f"p{j}"].astype(np.dtype(t)) for j, (name, t) in enumerate(vertex.props)}
     return _to_cloud_dict(cols, n, info, fname)
+
+
+def _ascii_values(text: str, fname: str) -> np.ndarray:
+    try:
+        return np.fromstring(text, dtype=np.float64, sep=" ")
+    except ValueError:
+        bad = next((t for t in text.split() if not _is_number(t)), "?")
+        raise _fail(fname, f"the vertex data has a bad value {bad[:40]!r}") from None
 
 
 def _is_number(tok: str) -> bool:
@@ -217,10 +229,9 @@ def _to_cloud_dict(cols: dict[str, np.ndarray], n: int, info: dict[str, list[str
     width, height = n, 1
     grid = info.get("graspkit_grid")
     if grid is not None:
-        try:
-            w, h = (int(v) for v in grid)
-        except ValueError:
-            raise _fail(fname, f"obj_info graspkit_grid {' '.join(grid)!r} is not two integers") from None
+        if len(grid) != 2:
+            raise _fail(fname, f"obj_info graspkit_grid {' '.join(grid)!r} is not two integers")
+        w, h = (strict_int(fname, "obj_info graspkit_grid", v) for v in grid)
         if w * h != n or w < 0 or h < 0:
             raise _fail(fname, f"obj_info graspkit_grid {w} x {h} does not match {n} vertices")
         width, height = w, h
@@ -230,9 +241,7 @@ def _to_cloud_dict(cols: dict[str, np.ndarray], n: int, info: dict[str, list[str
             vp = np.array([float(v) for v in info["graspkit_viewpoint"]])
         except ValueError:
             vp = np.zeros(0)
-        if vp.shape != (7,) or not np.isfinite(vp).all():
-            raise _fail(fname, "obj_info graspkit_viewpoint must be 7 finite numbers")
-        viewpoint = vp
+        viewpoint = check_viewpoint(fname, vp, "obj_info graspkit_viewpoint")
     return {"points": points, "fields": fields, "width": width, "height": height, "viewpoint": viewpoint}
 
 

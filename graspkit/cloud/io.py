@@ -24,8 +24,12 @@ Field names in a :class:`~graspkit.cloud.types.Cloud` read from a file:
 A file whose grid is ``1 x N`` or ``N x 1`` is read as unorganized (``width = N``, ``height = 1``).
 
 Errors: a truncated, corrupt or unsupported file raises
-:class:`~graspkit.errors.CloudFormatError` naming the file and what is wrong.  A path that cannot
-be opened raises the usual :class:`OSError` (``FileNotFoundError`` for a missing file).
+:class:`~graspkit.errors.CloudFormatError` naming the file and what is wrong.  Every reader
+checks what the path is before it reads: anything but a regular file of at most
+:data:`MAX_FILE_BYTES` (a directory, ``/dev/zero``, a FIFO...) raises ``CloudFormatError`` at once.
+A path that cannot be opened raises the usual :class:`OSError` (``FileNotFoundError`` for a
+missing file).  Readers keep the coordinates as written (NaN and ``inf`` included); the
+planners' entry (:func:`~graspkit.cloud.types.as_cloud`) applies the finiteness policy.
 
 References
 ----------
@@ -36,14 +40,14 @@ from __future__ import annotations
 
 import os
 import struct
-import tempfile
 import zipfile
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Callable
 
 import numpy as np
 
 from ..errors import CloudFormatError, GraspkitError, InvalidParameterError
+from ._fileio import MAX_FILE_BYTES, atomic_savez, atomic_write, atomic_write_bytes, open_regular, read_regular
 from .types import Cloud, PointsLike, as_cloud
 
 __all__ = [
@@ -54,6 +58,7 @@ __all__ = [
     "cloud_from_depth",
     "read_depth_image",
     "ENCODINGS",
+    "MAX_FILE_BYTES",
 ]
 
 #: Valid ``encoding`` values of :func:`write_cloud` per suffix (the first is the default).
@@ -111,20 +116,28 @@ def read_cloud(path: str | os.PathLike) -> Cloud:
     """
     p = Path(path)
     fname = p.name or str(p)
-    suffix = p.suffix.lower()
-    if suffix == ".npy":
-        return _read_npy(p, fname)
-    if suffix == ".npz":
-        return _read_npz(p, fname)
-    raw = p.read_bytes()
-    if suffix not in (".pcd", ".ply"):
-        sniffed = _sniff(raw)
-        if sniffed is None:
-            raise CloudFormatError(f"{fname}: unsupported file type {suffix or '(no suffix)'!r} "
-                                   "(supported: .pcd, .ply, .npy, .npz)")
-        if sniffed in (".npy", ".npz"):
-            return _read_npy(p, fname) if sniffed == ".npy" else _read_npz(p, fname)
-        suffix = sniffed
+    reader = _READERS.get(p.suffix.lower())
+    if reader is not None:
+        return reader(p, fname)
+    raw = read_regular(p, fname)
+    sniffed = _sniff(raw)
+    if sniffed is None:
+        raise CloudFormatError(f"{fname}: unsupported file type {p.suffix.lower() or '(no suffix)'!r} "
+                               f"(supported: {', '.join(_READERS)})")
+    if sniffed in (".pcd", ".ply"):
+        return _parse_text_format(raw, sniffed, fname)
+    return _READERS[sniffed](p, fname)
+
+
+def _read_pcd(p: Path, fname: str) -> Cloud:
+    return _parse_text_format(read_regular(p, fname), ".pcd", fname)
+
+
+def _read_ply(p: Path, fname: str) -> Cloud:
+    return _parse_text_format(read_regular(p, fname), ".ply", fname)
+
+
+def _parse_text_format(raw: bytes, suffix: str, fname: str) -> Cloud:
     from . import _pcd, _ply
 
     parse = _pcd.parse_pcd if suffix == ".pcd" else _ply.parse_ply
@@ -186,8 +199,9 @@ def _load_npy_stream(fh: Any, size: int, fname: str, what: str) -> np.ndarray:
 
 
 def _read_npy(p: Path, fname: str) -> Cloud:
-    with open(p, "rb") as fh:
-        arr = _load_npy_stream(fh, os.fstat(fh.fileno()).st_size, fname, "the array")
+    fh, size = open_regular(p, fname)
+    with fh:
+        arr = _load_npy_stream(fh, size, fname, "the array")
     return _cloud_from_arrays(arr, {}, fname)
 
 
@@ -212,7 +226,8 @@ def _cloud_from_arrays(pts: np.ndarray, fields: dict[str, np.ndarray], fname: st
 
 def _read_npz(p: Path, fname: str) -> Cloud:
     arrays: dict[str, np.ndarray] = {}
-    with open(p, "rb") as fh:
+    fh, _ = open_regular(p, fname)
+    with fh:
         try:
             with zipfile.ZipFile(fh) as zf:
                 for info in zf.infolist():
@@ -235,74 +250,26 @@ def _read_npz(p: Path, fname: str) -> Cloud:
     if vp is not None:
         if vp.shape != (7,) or vp.dtype.kind not in "iuf" or not np.isfinite(vp).all():
             raise CloudFormatError(f"{fname}: 'viewpoint' must be 7 finite numbers, got shape {vp.shape}")
+        from ._pcd import check_viewpoint
+
+        check_viewpoint(fname, vp.astype(np.float64), "'viewpoint'")
     for k, v in arrays.items():
         _check_npy_array(v, fname, f"field {k!r}")
     return _cloud_from_arrays(pts, arrays, fname, meta.get("width"), meta.get("height"), vp)
 
 
+#: Reader of each file suffix: ``reader(path, file_name) -> Cloud``.  A new format adds one entry.
+_READERS: dict[str, Callable[[Path, str], Cloud]] = {
+    ".pcd": _read_pcd,
+    ".ply": _read_ply,
+    ".npy": _read_npy,
+    ".npz": _read_npz,
+}
+
+
 # ---------------------------------------------------------------------------------------------
 # writing
 # ---------------------------------------------------------------------------------------------
-def _write_chunk(fh: Any, chunk: bytes) -> None:
-    """Write one chunk (the single low-level write of :func:`_atomic_write`)."""
-    fh.write(chunk)
-
-
-def _atomic_write(path: Path, chunks: Iterable[bytes]) -> None:
-    """Write ``chunks`` to a temporary file beside ``path``, fsync it, then rename it onto ``path``.
-
-    On any exception (or interrupt) the temporary file is removed and an existing ``path`` is
-    left as it was.
-    """
-    directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            for chunk in chunks:
-                _write_chunk(fh, chunk)
-            fh.flush()
-            os.fsync(fh.fileno())
-        try:  # mkstemp makes 0600 files; give the result the permissions a plain open() would
-            mode = path.stat().st_mode & 0o777
-        except FileNotFoundError:
-            umask = os.umask(0)
-            os.umask(umask)
-            mode = 0o666 & ~umask
-        os.chmod(tmp, mode)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-
-
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (temporary file, fsync, rename).
-
-    The one atomic writer of the package: model files and reports use it too, so an interrupted
-    write never leaves a half-written file under the target name.
-    """
-    _atomic_write(Path(path), [bytes(data)])
-
-
-def atomic_savez(path: str | os.PathLike, *, compressed: bool = True, **arrays: Any) -> Path:
-    """``np.savez(_compressed)`` through :func:`atomic_write_bytes`; returns the path written.
-
-    Like NumPy, a path without the ``.npz`` suffix gets it appended.
-    """
-    import io as _io
-
-    p = Path(path)
-    if p.suffix != ".npz":
-        p = p.with_name(p.name + ".npz")
-    buf = _io.BytesIO()
-    (np.savez_compressed if compressed else np.savez)(buf, **arrays)
-    atomic_write_bytes(p, buf.getvalue())
-    return p
-
-
 def write_cloud(
     path: str | os.PathLike,
     cloud: PointsLike,
@@ -372,7 +339,7 @@ def write_cloud(
         chunks = encode_ply(c, encoding, cdt)
     else:
         chunks = [_encode_numpy(c, suffix, encoding)]
-    _atomic_write(p, chunks)
+    atomic_write(p, chunks)
     return p
 
 
@@ -429,17 +396,16 @@ def read_depth_image(path: str | os.PathLike) -> np.ndarray:
     """
     p = Path(path)
     fname = p.name
+    fh, size = open_regular(p, fname)  # FileNotFoundError, or CloudFormatError for a non-file
     if p.suffix.lower() == ".npy":
-        with open(p, "rb") as fh:
-            arr = _load_npy_stream(fh, os.fstat(fh.fileno()).st_size, fname, "the depth image")
+        with fh:
+            arr = _load_npy_stream(fh, size, fname, "the depth image")
     else:
         # Pillow: a maintained PNG/TIFF decoder (zlib, filters, 16-bit big-endian samples).
         from PIL import Image
 
-        if not p.exists():
-            raise FileNotFoundError(f"no such depth image: {p}")
         try:
-            with Image.open(p) as img:
+            with fh, Image.open(fh) as img:
                 img.load()
                 mode = img.mode
                 if mode not in ("I;16", "I;16B", "I;16L", "I", "L", "F"):

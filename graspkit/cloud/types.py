@@ -15,10 +15,13 @@ import numpy as np
 
 from ..errors import EmptyCloudError, InvalidCloudError, UnitsWarning
 
-__all__ = ["Cloud", "as_points", "as_cloud", "PointsLike", "MM_WARN_THRESHOLD_M"]
+__all__ = ["Cloud", "as_points", "as_cloud", "PointsLike", "MM_WARN_THRESHOLD_M", "MAX_COORD_M"]
 
 #: Coordinates whose magnitude exceeds this many metres are taken for millimetres (warn).
 MM_WARN_THRESHOLD_M = 100.0
+#: Finite-extent sanity bound: a coordinate whose magnitude exceeds this many metres (100 km)
+#: is not a measurement of a workcell, and :func:`as_points` / :func:`as_cloud` refuse it.
+MAX_COORD_M = 1e5
 
 PointsLike = Any  # Cloud | (N, 3) array-like | Open3D PointCloud | trimesh PointCloud / Trimesh
 
@@ -61,7 +64,10 @@ class Cloud:
             )
         clean: dict[str, np.ndarray] = {}
         for name, arr in dict(self.fields).items():
-            arr = np.asarray(arr)
+            try:
+                arr = np.asarray(arr)
+            except ValueError as exc:  # a ragged list
+                raise InvalidCloudError(f"field {name!r} is not a rectangular array: {exc}") from None
             if arr.shape[:1] != (n,):
                 raise InvalidCloudError(
                     f"field {name!r} has {arr.shape[0] if arr.ndim else 0} rows, expected {n}"
@@ -167,7 +173,8 @@ def as_points(
     min_points : int
         Fewest finite points the caller can work with.
     drop_nonfinite : bool
-        Drop rows with NaN (the "no return" of organized clouds).  ``inf`` is always an error.
+        Drop rows with NaN (the "no return" of organized clouds).  ``inf`` and coordinates
+        beyond :data:`MAX_COORD_M` are always an error (the same for arrays and Clouds).
     warn_units : bool
         Warn with :class:`~graspkit.errors.UnitsWarning` when coordinates look like millimetres.
 
@@ -179,7 +186,8 @@ def as_points(
     Raises
     ------
     InvalidCloudError
-        Wrong shape (with a transpose hint for ``(3, N)``), non-numeric dtype, or ``inf``.
+        Wrong shape (with a transpose hint for ``(3, N)``), non-numeric dtype, ``inf``, or a
+        coordinate whose magnitude exceeds :data:`MAX_COORD_M` (the message names the first bad row).
     EmptyCloudError
         Fewer than ``min_points`` finite points.
     """
@@ -187,7 +195,10 @@ def as_points(
     finite = np.isfinite(arr).all(axis=1)
     if not finite.all():
         if not drop_nonfinite:
-            raise InvalidCloudError(f"{name} has {int((~finite).sum())} point(s) with NaN coordinates")
+            first = int(np.flatnonzero(~finite)[0])
+            raise InvalidCloudError(
+                f"{name} has {int((~finite).sum())} point(s) with NaN coordinates (first: row {first})"
+            )
         arr = arr[finite]
     if len(arr) < min_points:
         what = "no finite points" if len(arr) == 0 else f"only {len(arr)} finite point(s)"
@@ -203,7 +214,7 @@ def as_points(
 
 
 def _check_array(raw: Any, name: str, min_points: int = 1) -> np.ndarray:
-    """Dtype, shape and ``inf`` checks; returns float64 ``(N, 3)`` with NaN rows kept."""
+    """Dtype, shape, ``inf`` and extent checks; returns float64 ``(N, 3)`` with NaN rows kept."""
     try:
         arr = np.asarray(raw)
     except Exception as exc:  # ragged lists and the like
@@ -226,15 +237,45 @@ def _check_array(raw: Any, name: str, min_points: int = 1) -> np.ndarray:
             hint = " (an organized (H, W, 3) grid: reshape it to (-1, 3))"
         raise InvalidCloudError(f"{name} must have shape (N, 3), got {arr.shape}{hint}")
     arr = arr.astype(np.float64, copy=False)
-    if np.isinf(arr).any():
-        bad = int(np.isinf(arr).any(axis=1).sum())
-        raise InvalidCloudError(f"{name} has {bad} point(s) with infinite coordinates")
+    _check_extent(arr, name)
     return arr
 
 
+def _check_extent(arr: np.ndarray, name: str) -> None:
+    """Raise for ``inf`` or ``|coordinate| > MAX_COORD_M`` in float64 ``(N, 3)`` (NaN passes)."""
+    with np.errstate(invalid="ignore"):
+        big = np.abs(arr) > MAX_COORD_M  # inf is big, NaN is not
+    if not big.any():
+        return
+    rows = big.any(axis=1)
+    first = int(np.flatnonzero(rows)[0])
+    if np.isinf(arr).any():
+        n_inf = int(np.isinf(arr).any(axis=1).sum())
+        first = int(np.flatnonzero(np.isinf(arr).any(axis=1))[0])
+        raise InvalidCloudError(
+            f"{name} has {n_inf} point(s) with infinite coordinates (first: row {first}, "
+            f"{arr[first].tolist()}); coordinates must be finite metres"
+        )
+    raise InvalidCloudError(
+        f"{name} has {int(rows.sum())} point(s) beyond the sanity bound |coordinate| <= {MAX_COORD_M:g} m "
+        f"(first: row {first}, {arr[first].tolist()})"
+    )
+
+
 def as_cloud(obj: PointsLike, *, name: str = "points") -> Cloud:
-    """Return ``obj`` as a :class:`Cloud`, keeping its fields (a Cloud passes through)."""
+    """Return ``obj`` as a :class:`Cloud`, keeping its fields.
+
+    The same finiteness policy as :func:`as_points`, whatever the input type: NaN rows are kept
+    (they are the "no return" pixels of an organized grid and the consumers drop them), ``inf``
+    and coordinates beyond :data:`MAX_COORD_M` raise.  A valid Cloud is returned as it is.
+
+    Raises
+    ------
+    InvalidCloudError
+        As :func:`as_points` (an empty array gives :class:`~graspkit.errors.EmptyCloudError`).
+    """
     if isinstance(obj, Cloud):
+        _check_extent(obj.points, name)
         return obj
     raw, extra = _raw_array(obj)
     return Cloud(_check_array(raw, name), dict(extra))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from graspkit.cloud import _fileio
 from graspkit.cloud import io as gio
 
 
@@ -23,7 +24,7 @@ def test_atomic_savez_interrupted_keeps_old_file(tmp_path, monkeypatch) -> None:
     def boom(fh, chunk):
         raise OSError("disk full")
 
-    monkeypatch.setattr(gio, "_write_chunk", boom)
+    monkeypatch.setattr(_fileio, "_write_chunk", boom)
     with pytest.raises(OSError):
         gio.atomic_savez(p, a=np.ones(5))
     assert p.read_bytes() == before

@@ -12,7 +12,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import graspkit.cloud.io as cio
+import graspkit.cloud._fileio as _fileio
 from graspkit.cloud.io import read_cloud, write_cloud
 from graspkit.cloud.types import Cloud
 from graspkit.errors import CloudFormatError
@@ -204,7 +204,7 @@ def test_interrupted_write_leaves_the_previous_file(tmp_path, monkeypatch, suffi
         fh.write(chunk[: len(chunk) // 2])  # half the bytes reach the disk, then the failure
         raise exc
 
-    monkeypatch.setattr(cio, "_write_chunk", failing_write)
+    monkeypatch.setattr(_fileio, "_write_chunk", failing_write)
     new = Cloud(np.random.default_rng(0).random((500, 3)))
     with pytest.raises(type(exc)):
         write_cloud(target, new, encoding)
@@ -226,7 +226,7 @@ def test_failed_rename_keeps_the_target(tmp_path, monkeypatch):
     def broken_replace(src, dst):
         raise PermissionError("replace refused")
 
-    monkeypatch.setattr(cio.os, "replace", broken_replace)
+    monkeypatch.setattr(_fileio.os, "replace", broken_replace)
     with pytest.raises(PermissionError):
         write_cloud(target, np.ones((4, 3)))
     assert target.read_bytes() == before and os.listdir(tmp_path) == ["c.ply"]
