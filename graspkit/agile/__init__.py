@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from .._threads import LOAD_LOCK
 from ..cloud.types import PointsLike, as_cloud
 from ..errors import InvalidParameterError, ModelFileError
 from ..grasp import Grasps
@@ -52,12 +53,13 @@ def load_model(gripper: str | GripperSpec = "pincher", path: str | Path | None =
     spec = get_gripper(gripper)
     name = spec.name if spec.name in MODEL_FILES else min(
         MODEL_FILES, key=lambda k: abs(MODEL_FILES[k][1] - spec.max_opening))
-    if name not in _MODELS:
-        ref = resources.files("graspkit") / "data" / MODEL_FILES[name][0]
-        with resources.as_file(ref) as p:
-            if not Path(p).is_file():
-                raise ModelFileError(f"the AGILE model {p} is missing; run `graspkit train agile`")
-            _MODELS[name] = AgileModel.load(p)
+    with LOAD_LOCK:  # one load even when several threads ask at once
+        if name not in _MODELS:
+            ref = resources.files("graspkit") / "data" / MODEL_FILES[name][0]
+            with resources.as_file(ref) as p:
+                if not Path(p).is_file():
+                    raise ModelFileError(f"the AGILE model {p} is missing; run `graspkit train agile`")
+                _MODELS[name] = AgileModel.load(p)
     return _MODELS[name]
 
 

@@ -615,20 +615,14 @@ def _prepare_inputs(
     return pts, nrm, sc, index, n_in, curv
 
 
-_BLAS_CONTROLLER: list[Any] = []
-
-
 def _single_threaded_blas() -> contextlib.AbstractContextManager[Any]:
     """Run BLAS on one thread: the kernel's products are small ((H, 4) @ (4, B) blocks), where
     OpenBLAS's threads only add synchronisation, and on a loaded machine their spinning made the
-    whole fit 3-4x slower.  Other threads' BLAS calls are limited too while a fit runs."""
-    try:
-        from threadpoolctl import ThreadpoolController
-    except ImportError:  # pragma: no cover - threadpoolctl comes with scikit-learn
-        return contextlib.nullcontext()
-    if not _BLAS_CONTROLLER:
-        _BLAS_CONTROLLER.append(ThreadpoolController())
-    return _BLAS_CONTROLLER[0].limit(limits=1, user_api="blas")
+    whole fit 3-4x slower.  The limit is process-wide; ``graspkit._threads.blas_limit`` keeps it
+    correct when several threads fit at once."""
+    from .._threads import blas_limit
+
+    return blas_limit(1)
 
 
 def _finite_rows(arr: np.ndarray) -> np.ndarray:

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from .._threads import LOAD_LOCK
 from ..cloud.types import PointsLike, as_points
 from ..errors import InvalidParameterError, ModelFileError
 from ..grasp import Grasps
@@ -56,12 +57,13 @@ def load_model(gripper: str | GripperSpec = "pincher", path: str | Path | None =
         raise InvalidParameterError(f"HAF plans two-finger grasps; gripper {spec.name!r} is {spec.kind!r}")
     name = spec.name if spec.name in MODEL_FILES else min(
         MODEL_FILES, key=lambda k: abs(MODEL_FILES[k][1] - spec.max_opening))
-    if name not in _MODELS:
-        ref = resources.files("graspkit") / "data" / MODEL_FILES[name][0]
-        with resources.as_file(ref) as p:
-            if not Path(p).is_file():
-                raise ModelFileError(f"the HAF model {p} is missing; run `graspkit train haf`")
-            _MODELS[name] = HAFModel.load(p)
+    with LOAD_LOCK:  # one load even when several threads ask at once
+        if name not in _MODELS:
+            ref = resources.files("graspkit") / "data" / MODEL_FILES[name][0]
+            with resources.as_file(ref) as p:
+                if not Path(p).is_file():
+                    raise ModelFileError(f"the HAF model {p} is missing; run `graspkit train haf`")
+                _MODELS[name] = HAFModel.load(p)
     return _MODELS[name]
 
 

@@ -163,24 +163,11 @@ def cell_poses(grids: HeightGrids, roll_index: np.ndarray, rows: np.ndarray, col
     return pose_from_rt(grids.rotations(roll_index), grids.cell_points(roll_index, rows, cols, heights))
 
 
-_CONTROLLER: list[Any] = []
-
-
 def _blas_threads(n: int | None) -> Any:
-    """A context limiting BLAS threads to ``n`` (no-op for ``None`` or without threadpoolctl)."""
-    import contextlib
+    """A context limiting BLAS threads to ``n`` (process-wide and thread-safe, see ``graspkit._threads``)."""
+    from .._threads import blas_limit
 
-    if n is None:
-        return contextlib.nullcontext()
-    if not _CONTROLLER:
-        try:
-            from threadpoolctl import ThreadpoolController
-
-            _CONTROLLER.append(ThreadpoolController())
-        except ImportError:  # pragma: no cover - threadpoolctl comes with scikit-learn
-            _CONTROLLER.append(None)
-    ctrl = _CONTROLLER[0]
-    return contextlib.nullcontext() if ctrl is None else ctrl.limit(limits=int(n), user_api="blas")
+    return blas_limit(n)
 
 
 @dataclass

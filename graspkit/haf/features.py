@@ -560,10 +560,13 @@ _DEFAULT: dict[str, FeatureSet] = {}
 
 def default_features() -> FeatureSet:
     """The shipped selected feature set ``graspkit/data/haf_features.npz`` (cached)."""
-    if "set" not in _DEFAULT:
-        path = resources.files("graspkit") / "data" / "haf_features.npz"
-        with resources.as_file(path) as p:
-            if not Path(p).is_file():
-                raise ModelFileError(f"the HAF feature set {p} is missing; run `graspkit train haf`")
-            _DEFAULT["set"] = FeatureSet.load(p)
+    from .._threads import LOAD_LOCK
+
+    with LOAD_LOCK:  # one load even when several threads ask at once
+        if "set" not in _DEFAULT:
+            path = resources.files("graspkit") / "data" / "haf_features.npz"
+            with resources.as_file(path) as p:
+                if not Path(p).is_file():
+                    raise ModelFileError(f"the HAF feature set {p} is missing; run `graspkit train haf`")
+                _DEFAULT["set"] = FeatureSet.load(p)
     return _DEFAULT["set"]

@@ -25,6 +25,7 @@ from __future__ import annotations
 import functools
 import importlib.metadata
 import os
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -266,6 +267,40 @@ def baxter_description_paths() -> tuple[Path, Path, Path]:
 # --------------------------------------------------------------------------------------------
 # Model
 # --------------------------------------------------------------------------------------------
+class _PerThread:
+    """A dataclass field holding one copy per thread of a Pinocchio workspace (``Data``).
+
+    Pinocchio's ``Data`` and ``GeometryData`` are scratch space that every kinematics call
+    writes; a cached arm shared by several threads gets a fresh copy in each thread (made by
+    ``make(arm)``), and the thread that built the arm keeps the original.
+    """
+
+    def __init__(self, make: Any) -> None:
+        self.make = make
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, obj: Any, owner: type | None = None) -> Any:
+        if obj is None:
+            raise AttributeError(self.name)  # no dataclass default
+        local = obj.__dict__["_per_thread"]
+        if not hasattr(local, self.name):
+            setattr(local, self.name, self.make(obj))
+        return getattr(local, self.name)
+
+    def __set__(self, obj: Any, value: Any) -> None:
+        if "_per_thread" not in obj.__dict__:
+            obj.__dict__["_per_thread"] = threading.local()
+        setattr(obj.__dict__["_per_thread"], self.name, value)
+
+
+def _new_geometry_data(arm: "BaxterArm") -> Any:
+    import pinocchio as pin
+
+    return pin.GeometryData(arm.geom_model)
+
+
 @dataclass
 class BaxterArm:
     """One Baxter arm as a 7-joint Pinocchio model with a tool frame and a collision model.
@@ -277,7 +312,8 @@ class BaxterArm:
     mount : ToolMount
         The tool on the wrist.
     model, data : pinocchio.Model, pinocchio.Data
-        The reduced kinematic model (``nq = 7``, joints S0..W2) and its workspace.
+        The reduced kinematic model (``nq = 7``, joints S0..W2) and its workspace (one ``data``
+        per thread, so a shared arm is safe to use from several threads).
     geom_model, geom_data : pinocchio.GeometryModel, pinocchio.GeometryData
         Collision geometry: the robot's own links, the rest of the body fixed, plus a capsule
         for the tool; adjacent pairs removed through the SRDF.
@@ -292,9 +328,9 @@ class BaxterArm:
     arm: str
     mount: ToolMount
     model: Any
-    data: Any
+    data: Any = _PerThread(lambda arm: arm.model.createData())  # type: ignore[assignment]
     geom_model: Any
-    geom_data: Any
+    geom_data: Any = _PerThread(_new_geometry_data)  # type: ignore[assignment]
     tool_frame: int
     lower: np.ndarray
     upper: np.ndarray
@@ -518,7 +554,10 @@ def load_arm(arm: str = "left", mount: ToolMount | str | None = None, *,
     q_other = TUCK_Q[other] if other_arm_q is None else np.asarray(other_arm_q, dtype=np.float64).reshape(-1)
     if q_other.shape != (7,) or not np.isfinite(q_other).all():
         raise InvalidParameterError(f"other_arm_q must be 7 finite joint angles, got shape {q_other.shape}")
-    return _load_arm_cached(arm, mount, tuple(float(v) for v in q_other))
+    from .._threads import LOAD_LOCK
+
+    with LOAD_LOCK:  # one load even when several threads ask at once
+        return _load_arm_cached(arm, mount, tuple(float(v) for v in q_other))
 
 
 def _rpy_from_matrix(R: np.ndarray) -> tuple[float, float, float]:
