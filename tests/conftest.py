@@ -28,3 +28,16 @@ def real_data_folder() -> Path:
 def real_data() -> Path:
     """Path of the real data folder (clouds/, rgbd/, arc2017_items/items.json)."""
     return real_data_folder()
+
+
+# Fuzz profiles of the reader and planner-input fuzz tests (tests/cloud/test_io_fuzz.py,
+# tests/test_planner_fuzz.py): "fast" (seeded, 50 cases per test) in every run, "nightly"
+# (10,000 cases per test, fresh random cases) with GRASPKIT_FUZZ=nightly.
+from hypothesis import HealthCheck, settings  # noqa: E402
+
+settings.register_profile("fast", max_examples=50, derandomize=True, deadline=None,
+                          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+settings.register_profile("nightly", max_examples=10_000, derandomize=False, deadline=None,
+                          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+if os.environ.get("GRASPKIT_FUZZ", "fast") not in ("fast", "nightly"):
+    raise RuntimeError(f"GRASPKIT_FUZZ={os.environ['GRASPKIT_FUZZ']!r}: use 'fast' (the default) or 'nightly'")

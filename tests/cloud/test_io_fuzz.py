@@ -9,7 +9,7 @@ import os
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import graspkit.cloud._fileio as _fileio
@@ -17,7 +17,9 @@ from graspkit.cloud.io import read_cloud, write_cloud
 from graspkit.cloud.types import Cloud
 from graspkit.errors import CloudFormatError
 
-FUZZ = settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+#: The profile registered in tests/conftest.py: "fast" (seeded, 50 cases per test) unless
+#: GRASPKIT_FUZZ=nightly (10,000 cases per test).
+FUZZ = settings(settings.get_profile(os.environ.get("GRASPKIT_FUZZ", "fast")))
 
 
 @pytest.fixture(scope="module")
@@ -43,6 +45,9 @@ def seeds(real_data, tmp_path_factory) -> dict[str, bytes]:
                   for k, v in organized.fields.items()}, width=16, height=12)
     write_cloud(out / "t0.pcd", grid, "binary_compressed")
     files["test0_organized_compressed.pcd"] = (out / "t0.pcd").read_bytes()
+    for suffix in (".npy", ".npz"):
+        write_cloud(out / f"k{suffix}", small if suffix == ".npz" else small.points)
+        files[f"krylon{suffix}"] = (out / f"k{suffix}").read_bytes()
     for name, raw in files.items():  # every seed is valid
         (out / name).write_bytes(raw)
         assert len(read_cloud(out / name)) > 0
@@ -70,8 +75,11 @@ def _split_header(raw: bytes, name: str) -> tuple[list[bytes], bytes]:
 
 TOKENS = st.sampled_from([b"0", b"1", b"-1", b"2", b"3", b"8", b"4294967297", b"99999999999999", b"1e9",
                           b"3.5", b"nan", b"Q", b"F", b"U", b"I", b"x", b"_", b"rgb", b"ascii", b"binary",
-                          b"binary_compressed", b"list", b"uchar", b"double", b"", b"\xff"])
+                          b"binary_compressed", b"list", b"uchar", b"double", b"", b"\xff", b"1_0", b"+5", b" 7"])
 
+ALL_NAMES = st.sampled_from(["pcd2_ascii.pcd", "krylon_binary_fields.pcd", "krylon_binary_compressed_fields.pcd",
+                             "krylon_ascii_fields.pcd", "krylon_ascii.ply", "krylon_binary.ply",
+                             "test0_organized_compressed.pcd", "krylon.npy", "krylon.npz"])
 NAMES = st.sampled_from(["pcd2_ascii.pcd", "krylon_ascii.pcd", "krylon_binary_fields.pcd",
                          "krylon_binary_compressed_fields.pcd", "krylon_ascii_fields.pcd", "krylon_ascii.ply",
                          "krylon_binary.ply", "test0_organized_compressed.pcd"])
@@ -110,7 +118,7 @@ def test_header_mutations(seeds, tmp_path, name, data):
 
 
 @FUZZ
-@given(name=NAMES, data=st.data())
+@given(name=ALL_NAMES, data=st.data())
 def test_byte_flips_and_insertions(seeds, tmp_path, name, data):
     raw = bytearray(seeds[name])
     for _ in range(data.draw(st.integers(1, 6))):
@@ -130,7 +138,7 @@ def test_byte_flips_and_insertions(seeds, tmp_path, name, data):
 
 
 @FUZZ
-@given(name=NAMES, data=st.data())
+@given(name=ALL_NAMES, data=st.data())
 def test_truncation(seeds, tmp_path, name, data):
     raw = seeds[name]
     cut = data.draw(st.one_of(st.integers(0, len(raw)), st.integers(max(len(raw) - 64, 0), len(raw))))
