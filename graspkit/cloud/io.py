@@ -106,9 +106,16 @@ def read_cloud(path: str | os.PathLike) -> Cloud:
     Raises
     ------
     CloudFormatError
-        A truncated, corrupt or unsupported file (the message names the file and the problem).
+        A truncated, corrupt or unsupported file (the message names the file and the problem),
+        or a path that is not a regular file of at most :data:`MAX_FILE_BYTES` (a directory, a
+        FIFO, a device), checked before anything is read.
     FileNotFoundError
         The file does not exist (other :class:`OSError` for unreadable paths).
+
+    Notes
+    -----
+    The suffix picks the reader from ``_READERS`` (one entry per format, ``reader(path, name)``);
+    each reader checks the path itself, so a format stored as a folder can add its own entry.
 
     References
     ----------
