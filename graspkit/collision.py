@@ -51,7 +51,7 @@ from .grippers import GripperSpec
 from .transforms import check_pose
 
 __all__ = ["SweepParams", "ObstacleIndex", "Walls", "SweepResult", "swept_collisions", "candidate_pairs",
-           "tool_part_codes", "local_pairs", "half_openings", "FREE", "FINGERS", "CUP",
+           "tool_part_codes", "local_pairs", "frame_coordinates", "half_openings", "FREE", "FINGERS", "CUP",
            "BODY", "WALL", "REASON_NAMES"]
 
 #: Reason codes of :class:`SweepResult` (the first part hit, in this order of precedence).
@@ -268,7 +268,7 @@ def tool_part_codes(x: np.ndarray, y: np.ndarray, z: np.ndarray, half_w: np.ndar
     return code
 
 
-def _local(poses: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def frame_coordinates(poses: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """x, y, z (B, P) of points in each pose's frame (one matrix product)."""
     B = len(poses)
     R = poses[:, :3, :3]
@@ -455,7 +455,7 @@ def candidate_pairs(poses: np.ndarray, half_w: np.ndarray, gripper: GripperSpec,
     pose_out, pt_out = [], []
     for a in range(0, M, max(1, int(block))):
         blk = slice(a, min(a + int(block), M))
-        x, y, z = _local(poses[blk], index.centres)
+        x, y, z = frame_coordinates(poses[blk], index.centres)
         bi, ci = np.nonzero((z <= zmax) & (z >= zmin) & (x * x + y * y <= rmax2))
         if not whole:
             near = tool_part_codes(x[bi, ci], y[bi, ci], z[bi, ci], half_w[bi + a], gripper, params, g_cell)

@@ -1,0 +1,226 @@
+"""Chance of success of a grasp under the robot's imprecision, from the observed cloud only.
+
+The arm does not execute the nominal pose.  Following Dex-Net's robust quality, a grasp's
+``p_success`` is the mean, over ``K`` perturbed poses, of a per-pose success in [0, 1]; the
+per-pose success is a product of independent factors, each in [0, 1]:
+
+* **suction**: the lip annulus against the observed surface (every lip direction seals, the
+  surface under the lip is planar, the cup follows its tilt) times the pull-off wrench (suction
+  force against the weight's pull, the peel moment of the lever arm to the estimated centre of
+  mass, shear and twist against lip friction);
+* **two fingers**: the swept open fingers and body clear the item's own points (outside the
+  closing region) and the obstacles, there are contacts in the closing region, and both contact
+  normals lie inside the friction cone;
+* **soft items** (two fingers): the fingertips end inside the material and above the support.
+
+Perturbations are drawn once per call and reused for every grasp: a translation in the cloud frame
+and a rotation about the tool centre point, Gaussian, with RMS magnitudes ``imprecision =
+(position_m, rotation_deg)``, in antithetic pairs (``+e`` and ``-e``) to halve the sampling noise.
+The same seed gives the same result; scaling the imprecision scales the same draws.
+
+The constants, their sources and the model's blind spots are in ``docs/robust.md``.
+
+References
+----------
+Mahler et al., "Dex-Net 2.0" (RSS 2017) and "Dex-Net 3.0" (ICRA 2018: suction seal and wrench);
+thesis sections 3.2.1 (Tables 3.1, 3.2), 5.2 (CNA + Pincher on soft items) and 5.3 (1 cm error).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..cloud.filters import voxel_downsample
+from ..cloud.sac import _single_threaded_blas
+from ..cloud.types import PointsLike, as_points
+from ..collision import REASON_NAMES, ObstacleIndex, SweepParams, Walls, half_openings, swept_collisions
+from ..errors import InvalidParameterError
+from ..grasp import Grasps
+from ..grippers import GripperSpec, get_gripper
+from .fingers import parallel_success
+from .params import RobustParams, check_imprecision, estimate_mass, perturbations, support_level
+from .soft import SoftPinch, soft_pinch, soft_pinch_success
+from .suction import suction_success
+
+__all__ = ["RobustParams", "perturbations", "estimate_mass", "p_success", "rank_robust", "SoftPinch", "soft_pinch",
+           "soft_pinch_success"]
+
+def p_success(
+    poses: Any,
+    points: PointsLike,
+    gripper: str | GripperSpec,
+    *,
+    widths: Any = None,
+    obstacles: Any = None,
+    walls: Walls | None = None,
+    imprecision: Any = (0.01, 2.0),
+    samples: int = 16,
+    rng: None | int | np.random.Generator = None,
+    up: Any = (0.0, 0.0, 1.0),
+    mass: float | None = None,
+    soft: bool = False,
+    floor_height: float | None = None,
+    params: RobustParams | None = None,
+    sweep: SweepParams | None = None,
+) -> dict[str, np.ndarray]:
+    """Chance of success of each grasp under the arm's imprecision.
+
+    Parameters
+    ----------
+    poses : (M, 4, 4) float
+        ``tool2cloud`` grasp poses.
+    points : (N, 3) float
+        The item's segment (cloud frame, metres).
+    gripper : str or GripperSpec
+    widths : (M,) float, optional
+        Finger openings on the approach (default the maximum; ignored for suction).
+    obstacles : (P, 3) float or ObstacleIndex, optional
+        The rest of the frame (two fingers: cleared at every perturbed pose).
+    walls : Walls, optional
+        Workspace walls (two fingers: cleared at every perturbed pose).
+    imprecision : (float, float)
+        RMS position (m) and rotation (deg) error of the arm.
+    samples : int
+        K perturbed poses.
+    rng : None, int or Generator
+    up : (3,) float
+    mass : float, optional
+        Item mass (kg); default from the segment (:func:`estimate_mass`).
+    soft : bool
+        Two fingers on a soft item: the pinch model instead of the rigid antipodal one.
+    floor_height : float, optional
+        Support height along ``up`` (soft items and the mass estimate).
+    params : RobustParams, optional
+    sweep : SweepParams, optional
+        The swept-volume constants (stand-off, margin).
+
+    Returns
+    -------
+    dict of str to (M,) float
+        ``p_success`` and the mean factors (``coverage``, ``overhang``, ``planarity``, ``wrench_use``
+        for suction; ``clear``, ``contact_angle_deg``, ``width`` for two fingers).
+    """
+    from ..planners import check_up
+
+    p = params or RobustParams()
+    sw = sweep or SweepParams()
+    g = get_gripper(gripper)
+    u = check_up(up)
+    pts = as_points(points, name="points", min_points=1)
+    P, half_w = half_openings(poses, g, widths)
+    if mass is not None and (not np.isfinite(mass) or mass <= 0):
+        raise InvalidParameterError(f"mass must be a finite mass > 0 kg, got {mass!r}")
+    dp, dR = perturbations(imprecision, samples, rng)
+    M = len(P)
+    if M == 0:
+        return {"p_success": np.zeros(0)}
+    with _single_threaded_blas():
+        seg = voxel_downsample(pts, p.voxel) if len(pts) > 1 else pts
+        if g.is_suction:
+            m, com = estimate_mass(pts, up=u, floor_height=floor_height, params=p)
+            out = suction_success(P, ObstacleIndex(seg, 0.01), g, u, float(mass) if mass else m, com, dp, dR, p)
+        elif soft:
+            out = {"success": soft_pinch_success(P, seg, g, dp=dp, dR=dR, up=u, widths=2 * half_w,
+                                                 floor_height=support_level(pts, u, floor_height), params=p)}
+        else:
+            obs = None
+            if obstacles is not None:
+                obs = obstacles if isinstance(obstacles, ObstacleIndex) else ObstacleIndex(obstacles, sw.cell)
+            out = parallel_success(P, half_w, ObstacleIndex(seg, sw.cell), obs, g, dp, dR, p, sw, walls)
+    res = {"p_success": np.clip(out["success"].mean(axis=1), 0.0, 1.0)}
+    for k, v in out.items():
+        if k != "success":
+            with np.errstate(invalid="ignore"):
+                res[k] = np.nanmean(np.where(np.isfinite(v), v, np.nan), axis=1) if np.isfinite(v).any() else \
+                    np.full(M, np.nan)
+    return res
+
+
+def rank_robust(
+    grasps: Grasps,
+    points: PointsLike,
+    gripper: str | GripperSpec | None = None,
+    *,
+    obstacles: Any = None,
+    walls: Walls | None = None,
+    imprecision: Any = (0.01, 2.0),
+    samples: int = 16,
+    rng: None | int | np.random.Generator = None,
+    up: Any = (0.0, 0.0, 1.0),
+    mass: float | None = None,
+    soft: bool = False,
+    rank: str = "robust",
+    floor_height: float | None = None,
+    params: RobustParams | None = None,
+    sweep: SweepParams | None = None,
+) -> Grasps:
+    """Drop the grasps whose tool hits an obstacle and rank the rest by ``p_success``.
+
+    1. The nominal swept tool (:func:`graspkit.collision.swept_collisions`, from the pre-grasp to
+       the grasp, fingers at the grasp's width) is tested against ``obstacles`` and ``walls``; the
+       grasps that hit are dropped, and ``info["dropped"]`` counts them by reason (fingers, cup,
+       body, wall).  A soft pinch keeps ``floor_clearance`` from the obstacles instead of the margin.
+    2. :func:`p_success` writes ``meta["p_success"]``.
+    3. ``rank="robust"`` sorts by ``p_success`` rounded to 0.001 (differences below one in a
+       thousand are noise of the K samples), best first, and among equals keeps the planner's own
+       order of ``scores`` (higher first, stable).  ``rank="nominal"`` keeps the planner's order.
+       Scores are not changed.
+
+    Parameters
+    ----------
+    grasps : Grasps
+        A planner's result on ``points``.
+    points : (N, 3) float
+        The item's segment.
+    gripper : str or GripperSpec, optional
+        Default ``grasps.gripper``.
+    obstacles, walls, imprecision, samples, rng, up, mass, soft, floor_height, params, sweep
+        As for :func:`p_success`.
+    rank : {"robust", "nominal"}
+
+    Returns
+    -------
+    Grasps
+        The kept grasps with ``meta["p_success"]``; empty with ``info["reason"]`` when all hit.
+    """
+    if rank not in ("robust", "nominal"):
+        raise InvalidParameterError(f"rank must be 'robust' or 'nominal', got {rank!r}")
+    if not isinstance(grasps, Grasps):
+        raise InvalidParameterError(f"grasps must be a Grasps, got {type(grasps).__name__}")
+    g = get_gripper(gripper if gripper is not None else (grasps.gripper or "pincher"))
+    p = params or RobustParams()
+    sw = sweep or SweepParams()
+    check_imprecision(imprecision)
+    if not len(grasps):
+        return grasps.with_meta(p_success=np.zeros(0))
+    widths = None if g.is_suction else np.where(np.isfinite(grasps.widths), np.minimum(grasps.widths, g.max_opening),
+                                                g.max_opening)
+    nominal = sw if not (soft and not g.is_suction) else SweepParams(
+        approach_distance=sw.approach_distance, margin=min(sw.margin, p.floor_clearance),
+        contact_tolerance=sw.contact_tolerance, tip_tolerance=sw.tip_tolerance, cell=sw.cell, wall_step=sw.wall_step)
+    obs = None
+    if obstacles is not None:
+        obs = obstacles if isinstance(obstacles, ObstacleIndex) else ObstacleIndex(obstacles, sw.cell)
+    hits = swept_collisions(grasps.poses, g, obs, widths=widths, walls=walls, params=nominal)
+    dropped = {name: int((hits.reason == code).sum()) for code, name in REASON_NAMES.items()}
+    kept = grasps.filter(~hits.hit)
+    info = dict(grasps.info)
+    info["dropped"] = dropped
+    info["imprecision"] = [float(v) for v in imprecision]
+    info["ranking"] = rank
+    if not len(kept):
+        return Grasps.empty(f"every grasp's swept tool hits an obstacle ({hits.counts()})", method=grasps.method,
+                            gripper=grasps.gripper, **{k: v for k, v in info.items() if k != "reason"})
+    res = p_success(kept.poses, points, g, widths=None if widths is None else widths[~hits.hit], obstacles=obs,
+                    walls=walls, imprecision=imprecision, samples=samples, rng=rng, up=up, mass=mass, soft=soft,
+                    floor_height=floor_height, params=p, sweep=sw)
+    out = kept.with_meta(p_success=res["p_success"])
+    out.info = info
+    if rank == "robust":
+        order = np.lexsort((-out.scores, -np.round(res["p_success"], 3)))
+        out = out.take(order)
+        out.info = info
+    return out
+

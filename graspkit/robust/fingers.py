@@ -1,0 +1,123 @@
+"""Two fingers under pose error: clear the observed points, touch in the closing region, stay in the cone.
+
+References
+----------
+ten Pas and Platt (antipodal hands on point clouds); Mahler et al., "Dex-Net 2.0".
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..collision import (ObstacleIndex, SweepParams, Walls, candidate_pairs, local_pairs, swept_collisions,
+                         tool_part_codes)
+from ..grippers import GripperSpec
+from .params import RobustParams
+
+__all__ = ["parallel_success", "perturbed_poses"]
+
+def _perturbed_local(poses: np.ndarray, pi: np.ndarray, pts: np.ndarray, dp: np.ndarray, dR: np.ndarray
+                     ) -> np.ndarray:
+    """(n, K, 3) coordinates of the pairs' points in each perturbed tool frame."""
+    q = np.stack(local_pairs(poses, pi, pts), axis=-1)  # nominal frame
+    b = np.einsum("mji,kj->mki", poses[:, :3, :3], dp)[pi]  # the translation error, nominal frame
+    out = np.empty((len(pi), len(dp), 3))
+    for k in range(len(dp)):  # one small matrix product per perturbation
+        out[:, k] = (q - b[:, k]) @ dR[k]
+    return out
+
+
+def _grow(g: GripperSpec, dp: np.ndarray, dR: np.ndarray, sweep: SweepParams, half_w: np.ndarray) -> float:
+    """Largest displacement of any tool point under the drawn perturbations (m)."""
+    ang = np.arccos(np.clip((np.trace(dR, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0))
+    lever = np.hypot(g.body_length + sweep.approach_distance,
+                     max(float(half_w.max(initial=0.0)) + g.finger_thickness, g.palm_width / 2, g.wrist_radius,
+                         g.cup_radius))
+    return float(np.max(np.linalg.norm(dp, axis=1) + 2 * np.sin(ang / 2) * lever, initial=0.0))
+
+
+def _patch_normals(n_idx: np.ndarray, loc: np.ndarray, sel: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """Contact-patch normals ``(size, 3)`` (tool frame) and point counts from per-entry moments.
+
+    A patch seen face-on from the approach (its normal within 45 deg of z) is an edge of the visible
+    surface: the contact is on the unseen side below it, taken as extruded along the approach, and
+    its normal is the in-plane normal of the edge."""
+    idx, v = n_idx[sel], loc[sel]
+    cnt = np.bincount(idx, minlength=size).astype(np.float64)
+    mean = np.stack([np.bincount(idx, v[:, i], size) for i in range(3)], -1) / np.maximum(cnt, 1)[:, None]
+    d = v - mean[idx]
+    cov = np.stack([np.bincount(idx, d[:, i] * d[:, j], size) for i in range(3) for j in range(3)], -1)
+    cov = cov.reshape(size, 3, 3) / np.maximum(cnt, 1)[:, None, None]
+    _, vec = np.linalg.eigh(cov + 1e-12 * np.eye(3))
+    n3 = vec[..., 0]
+    c2 = cov[:, :2, :2]
+    _, v2 = np.linalg.eigh(c2 + 1e-12 * np.eye(2))
+    n2 = np.concatenate([v2[..., 0], np.zeros((size, 1))], axis=1)
+    face_on = np.abs(n3[:, 2]) > np.cos(np.pi / 4)
+    n = np.where(face_on[:, None], n2, n3)
+    return np.where((cnt >= 3)[:, None], n, np.array([1.0, 0.0, 0.0])), cnt
+
+
+def parallel_success(poses: np.ndarray, half_w: np.ndarray, item: ObstacleIndex, obstacles: ObstacleIndex | None,
+                      g: GripperSpec, dp: np.ndarray, dR: np.ndarray, p: RobustParams, sweep: SweepParams,
+                      walls: Walls | None) -> dict[str, np.ndarray]:
+    """Per-pose success ``(M, K)`` of two-finger grasps and its factors."""
+    M, K = len(poses), len(dp)
+    grow = _grow(g, dp, dR, sweep, half_w)
+    clear = np.ones(M * K, dtype=bool)
+    for index in (item, obstacles):
+        if index is None:
+            continue
+        pi, qi = candidate_pairs(poses, half_w, g, index, sweep, grow=grow)
+        if not len(pi):
+            continue
+        q = np.stack(local_pairs(poses, pi, index.points[qi]), axis=-1)
+        b = np.einsum("mji,kj->mki", poses[:, :3, :3], dp)
+        hw = half_w[pi]
+        for k in range(K):  # one perturbation at a time: memory stays (n, 3)
+            loc = (q - b[pi, k]) @ dR[k]
+            hit = tool_part_codes(loc[:, 0], loc[:, 1], loc[:, 2], hw, g, sweep, 0.0) > 0
+            clear[pi[hit] * K + k] = False
+    if walls is not None:
+        pert = perturbed_poses(poses, dp, dR)
+        clear &= ~swept_collisions(pert, g, None, widths=np.repeat(2 * half_w, K), walls=walls, params=sweep).hit
+    # contacts in the closing region
+    depth = min(p.contact_depth, g.finger_length)
+    pi, qi = candidate_pairs(poses, half_w, g, item, sweep, grow=grow, whole=True)
+    _, _, z0 = local_pairs(poses, pi, item.points[qi])
+    near = (z0 <= grow) & (z0 >= -depth - grow)  # only the points that may be in the contact band
+    pi, qi = pi[near], qi[near]
+    loc = _perturbed_local(poses, pi, item.points[qi], dp, dR) if len(pi) else np.zeros((0, K, 3))
+    hw = half_w[pi, None]
+    inreg = ((np.abs(loc[..., 0]) < hw) & (np.abs(loc[..., 1]) <= g.finger_depth / 2)
+             & (loc[..., 2] <= 0) & (loc[..., 2] >= -depth))
+    flat = pi[:, None] * K + np.arange(K)[None]
+    fi, lo = flat[inreg], loc[inreg]
+    n_in = np.bincount(fi, minlength=M * K)
+    xmin = np.full(M * K, np.inf)
+    xmax = np.full(M * K, -np.inf)
+    np.minimum.at(xmin, fi, lo[:, 0])
+    np.maximum.at(xmax, fi, lo[:, 0])
+    left = lo[:, 0] <= xmin[fi] + p.pad_depth
+    right = lo[:, 0] >= xmax[fi] - p.pad_depth
+    nl, cl = _patch_normals(fi, lo, left, M * K)
+    nr, cr = _patch_normals(fi, lo, right, M * K)
+    cos_cone = np.cos(np.arctan(p.finger_friction))
+    width = xmax - xmin
+    grip = ((n_in >= p.min_contact_points) & (cl >= 1) & (cr >= 1) & (width >= g.min_opening)
+            & (np.abs(nl[:, 0]) >= cos_cone) & (np.abs(nr[:, 0]) >= cos_cone))
+    success = (clear & grip).astype(np.float64).reshape(M, K)
+    ang = np.degrees(np.arccos(np.clip(np.minimum(np.abs(nl[:, 0]), np.abs(nr[:, 0])), 0.0, 1.0)))
+    return {"success": success, "clear": clear.reshape(M, K).astype(np.float64),
+            "contact_angle_deg": ang.reshape(M, K), "width": np.where(np.isfinite(width), width, np.nan).reshape(M, K)}
+
+
+def perturbed_poses(poses: np.ndarray, dp: np.ndarray, dR: np.ndarray) -> np.ndarray:
+    """(M*K, 4, 4): each pose under each perturbation (grasp-major)."""
+    M, K = len(poses), len(dp)
+    out = np.repeat(poses, K, axis=0)
+    out[:, :3, :3] = np.einsum("mij,kjl->mkil", poses[:, :3, :3], dR).reshape(M * K, 3, 3)
+    out[:, :3, 3] = (poses[:, None, :3, 3] + dp[None]).reshape(M * K, 3)
+    return out
+
+

@@ -1,0 +1,200 @@
+"""Constants of the robust model, the arm's pose errors, and the item's mass from its segment.
+
+References
+----------
+Mahler et al., "Dex-Net 2.0" (RSS 2017); thesis section 5.3 (Baxter's 1 cm error).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+from ..cloud.types import PointsLike, as_points
+from ..errors import InvalidParameterError
+from ..transforms import matrix_from_axis_angle
+
+__all__ = ["RobustParams", "perturbations", "estimate_mass", "check_imprecision", "support_level"]
+
+
+@dataclass(frozen=True)
+class RobustParams:
+    """Constants of the robust model (SI units; sources in docs/robust.md).
+
+    Parameters
+    ----------
+    vacuum_pressure_pa : float
+        Pressure difference under a sealed cup: 60 kPa, the design value of suction-cup catalogues
+        for non-porous goods (Schmalz, "Vacuum components" sizing: forces quoted at -0.6 bar).
+    cup_friction : float
+        Lip friction on packaging: 0.5, the catalogue's design value for dry surfaces.
+    lift_accel : float
+        Upward acceleration of the lift (m/s^2), added to gravity: 1.0 (assumption: a brisk lift).
+    safety_factor : float
+        A wrench using more than ``1 / safety_factor`` of a capacity starts to count as risky; at
+        full use it fails (1.5, the catalogue's minimum safety factor).
+    seal_tolerance : float
+        Largest distance of a lip point's surface from the fitted seal plane that the lip still
+        conforms to (m): 3 mm (assumption: a 3.5 cm bellows cup).
+    max_seal_tilt_deg : float
+        Largest angle between the surface and the cup the bellows follows: 30 (bellows cups'
+        angle compensation, catalogue range 20-30 degrees).
+    lip_directions, lip_radii : int
+        Lip samples: directions around the hole, radii across the lip.
+    height_cell : float
+        Cell of the local height maps (m).
+    density : float
+        Item density when no ``mass`` is given (kg/m^3): 250, the median over the 40 ARC'17 catalog
+        items of official weight over convex-hull volume (command in docs/robust.md).
+    max_mass : float
+        Cap on the estimated mass (kg): 2.0 (assumption: twice the heaviest catalog item, 0.95 kg).
+    min_mass : float
+        Floor on the estimated mass (kg): 0.02.
+    finger_friction : float
+        Finger friction on packaging: 0.35 (assumption: plastic on cardboard or film, 0.3-0.5 in
+        published tables), cone half angle ``atan(0.35)`` = 19.3 degrees.
+    pad_depth : float
+        Points within this of a finger's first contact form its contact patch (m): 3 mm.
+    contact_depth : float
+        Deepest contact behind the fingertips that counts (m), at most the finger length: 5 cm.
+    min_contact_points : int
+        Fewest observed points in the closing region for a grasp to hold anything.
+    soft_reach : float
+        Soft items: the tips must end at most this above the material's top (m): 2 mm.
+    floor_clearance : float
+        Soft items: the tips must stay this far above the support (m): 3 mm.
+    voxel : float
+        The segment is voxel-averaged at this size before the local analysis (m): 4 mm.
+    """
+
+    vacuum_pressure_pa: float = 60e3
+    cup_friction: float = 0.5
+    lift_accel: float = 1.0
+    safety_factor: float = 1.5
+    seal_tolerance: float = 0.003
+    max_seal_tilt_deg: float = 30.0
+    lip_directions: int = 16
+    lip_radii: int = 3
+    height_cell: float = 0.004
+    density: float = 250.0
+    max_mass: float = 2.0
+    min_mass: float = 0.02
+    finger_friction: float = 0.35
+    pad_depth: float = 0.003
+    contact_depth: float = 0.05
+    min_contact_points: int = 3
+    soft_reach: float = 0.002
+    floor_clearance: float = 0.003
+    voxel: float = 0.004
+
+    def __post_init__(self) -> None:
+        for name, lo, hi in (("vacuum_pressure_pa", 1e3, 101325.0), ("cup_friction", 0.0, 3.0),
+                             ("lift_accel", 0.0, 20.0), ("safety_factor", 1.0, 10.0),
+                             ("seal_tolerance", 1e-4, 0.02), ("max_seal_tilt_deg", 1.0, 89.0),
+                             ("height_cell", 1e-3, 0.02), ("density", 1.0, 2e4), ("max_mass", 1e-3, 100.0),
+                             ("min_mass", 1e-4, 100.0), ("finger_friction", 0.01, 3.0), ("pad_depth", 1e-4, 0.02),
+                             ("contact_depth", 1e-3, 0.5), ("soft_reach", 0.0, 0.05),
+                             ("floor_clearance", 0.0, 0.05), ("voxel", 1e-3, 0.02)):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v) or not lo <= v <= hi:
+                raise InvalidParameterError(f"RobustParams.{name} must be in [{lo}, {hi}], got {v!r}")
+        for name, lo in (("lip_directions", 6), ("lip_radii", 1), ("min_contact_points", 1)):
+            v = getattr(self, name)
+            if not isinstance(v, (int, np.integer)) or v < lo:
+                raise InvalidParameterError(f"RobustParams.{name} must be an int >= {lo}, got {v!r}")
+        if self.min_mass > self.max_mass:
+            raise InvalidParameterError(f"RobustParams.min_mass ({self.min_mass}) must not exceed max_mass "
+                                        f"({self.max_mass})")
+
+
+def check_imprecision(imprecision: Any) -> tuple[float, float]:
+    try:
+        pos, rot = (float(v) for v in imprecision)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(f"imprecision must be (position_m, rotation_deg), got {imprecision!r}") from None
+    if not (np.isfinite(pos) and 0 <= pos <= 0.1 and np.isfinite(rot) and 0 <= rot <= 30):
+        raise InvalidParameterError(f"imprecision must be (position in [0, 0.1] m, rotation in [0, 30] deg), "
+                                    f"got {imprecision!r}")
+    return pos, rot
+
+
+def perturbations(imprecision: Any = (0.01, 2.0), samples: int = 16, rng: None | int | np.random.Generator = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """The pose errors of one call: ``samples`` translations and rotations, drawn once.
+
+    Parameters
+    ----------
+    imprecision : (float, float)
+        RMS position error (m) and RMS rotation error (deg) of the arm.
+    samples : int
+        K, the number of perturbed poses (antithetic pairs; an odd K adds one unpaired draw).
+    rng : None, int or Generator
+
+    Returns
+    -------
+    dp : (K, 3) float
+        Translations in the cloud frame (m).
+    dR : (K, 3, 3) float
+        Rotations in the tool frame, about the tool centre point.
+    """
+    from ..planners import as_rng  # the shared validator (moves below the planners with the layering)
+
+    pos, rot = check_imprecision(imprecision)
+    if not isinstance(samples, (int, np.integer)) or not 1 <= samples <= 4096:
+        raise InvalidParameterError(f"samples must be an int in [1, 4096], got {samples!r}")
+    gen = as_rng(rng)
+    half = (int(samples) + 1) // 2
+    base = gen.standard_normal((half, 6))
+    draws = np.concatenate([base, -base])[: int(samples)]
+    dp = draws[:, :3] * (pos / np.sqrt(3.0))
+    rotvec = draws[:, 3:] * (np.deg2rad(rot) / np.sqrt(3.0))
+    angle = np.linalg.norm(rotvec, axis=1)
+    axis = np.where(angle[:, None] > 1e-15, rotvec / np.maximum(angle, 1e-15)[:, None], np.array([0.0, 0.0, 1.0]))
+    return dp, matrix_from_axis_angle(axis, angle)
+
+
+def support_level(pts: np.ndarray, up: np.ndarray, floor_height: float | None) -> float:
+    """Height (along ``up``) of the support under the segment: given, or its lowest points."""
+    return float(np.percentile(pts @ up, 1.0)) if floor_height is None else float(floor_height)
+
+
+def estimate_mass(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), floor_height: float | None = None,
+                  params: RobustParams | None = None) -> tuple[float, np.ndarray]:
+    """Mass and centre of mass of an item from its observed segment.
+
+    The visible surface is extruded down to the support along ``-up`` (a camera sees an item's top
+    and sides, not what is under it); the hull of that solid times ``params.density``, clipped to
+    ``[min_mass, max_mass]``, is the mass, and the hull's centroid the centre of mass.
+
+    Returns
+    -------
+    mass : float
+        kg.
+    com : (3,) float
+        Centre of mass in the cloud frame (m).
+    """
+    from ..planners import check_up
+
+    p = params or RobustParams()
+    pts = as_points(points, name="points", min_points=1)
+    u = check_up(up)
+    base = support_level(pts, u, floor_height)
+    if len(pts) > 2000:
+        pts = pts[np.linspace(0, len(pts) - 1, 2000).astype(np.intp)]
+    foot = pts - ((pts @ u) - base)[:, None] * u
+    solid = np.concatenate([pts, foot])
+    try:
+        hull = ConvexHull(solid)
+    except (QhullError, ValueError):
+        return p.min_mass, pts.mean(axis=0)
+    tri = solid[hull.simplices]  # (F, 3, 3)
+    o = solid.mean(axis=0)
+    vol = np.abs(np.einsum("fi,fi->f", tri[:, 0] - o, np.cross(tri[:, 1] - o, tri[:, 2] - o))) / 6.0
+    total = float(vol.sum())
+    com = (vol[:, None] * (tri.sum(axis=1) + o) / 4.0).sum(axis=0) / total if total > 0 else pts.mean(axis=0)
+    return float(np.clip(total * p.density, p.min_mass, p.max_mass)), com
+
+
