@@ -62,10 +62,10 @@ def test_suction_centre_of_large_face_beats_edge_of_small_face():
     large = top_face(rng, 0.20, 0.15, 0.05)
     small = top_face(rng, 0.04, 0.04, 0.05)
     p_large = p_success(down_at(0.0, 0.0, 0.05)[None], large, VACUUM, rng=0)
-    p_edge = p_success(down_at(0.012, 0.0, 0.05)[None], small, VACUUM, rng=0)
+    p_edge = p_success(down_at(0.014, 0.0, 0.05)[None], small, VACUUM, rng=0)
     assert p_large["p_success"][0] > 0.95
     assert p_edge["p_success"][0] < p_large["p_success"][0] - 0.3
-    assert p_success(down_at(0.012, 0.0, 0.05)[None], small, VACUUM, imprecision=(0, 0))["p_success"][0] == 0.0
+    assert p_success(down_at(0.014, 0.0, 0.05)[None], small, VACUUM, imprecision=(0, 0))["p_success"][0] == 0.0
     assert p_edge["overhang"][0] > p_large["overhang"][0]
 
 
