@@ -27,13 +27,26 @@ def _perturbed_local(poses: np.ndarray, pi: np.ndarray, pts: np.ndarray, dp: np.
     return out
 
 
-def _grow(g: GripperSpec, dp: np.ndarray, dR: np.ndarray, sweep: SweepParams, half_w: np.ndarray) -> float:
-    """Largest displacement of any tool point under the drawn perturbations (m)."""
+def _grow(g: GripperSpec, dp: np.ndarray, dR: np.ndarray, sweep: SweepParams, half_w: np.ndarray
+          ) -> tuple[float, float, float]:
+    """Bounds on how far a tool point moves under the drawn perturbations.
+
+    Returns the largest displacement of any tool point (m), the largest translation (m) and the
+    largest rotation's chord factor: a tool point at distance ``r`` from the tool centre point moves
+    at most ``t + c r``, so one that reaches a point at distance ``s`` was within
+    ``(t + c s) / (1 - c)`` of it."""
     ang = np.arccos(np.clip((np.trace(dR, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0))
+    chord = float(np.max(2 * np.sin(ang / 2), initial=0.0))
+    t = float(np.max(np.linalg.norm(dp, axis=1), initial=0.0))
     lever = np.hypot(g.body_length + sweep.approach_distance,
                      max(float(half_w.max(initial=0.0)) + g.finger_thickness, g.palm_width / 2, g.wrist_radius,
                          g.cup_radius))
-    return float(np.max(np.linalg.norm(dp, axis=1) + 2 * np.sin(ang / 2) * lever, initial=0.0))
+    return t + chord * lever, t, chord
+
+
+def _pair_grow(q: np.ndarray, t: float, chord: float) -> np.ndarray:
+    """(n,) room each pair's point needs: the displacement bound of a tool point near it."""
+    return (t + chord * np.linalg.norm(q, axis=1)) / max(1.0 - chord, 1e-6) + 1e-4
 
 
 def _patch_normals(n_idx: np.ndarray, loc: np.ndarray, sel: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
@@ -63,15 +76,17 @@ def parallel_success(poses: np.ndarray, half_w: np.ndarray, item: ObstacleIndex,
                       walls: Walls | None) -> dict[str, np.ndarray]:
     """Per-pose success ``(M, K)`` of two-finger grasps and its factors."""
     M, K = len(poses), len(dp)
-    grow = _grow(g, dp, dR, sweep, half_w)
+    grow, t_max, chord = _grow(g, dp, dR, sweep, half_w)
     clear = np.ones(M * K, dtype=bool)
     for index in (item, obstacles):
         if index is None:
             continue
         pi, qi = candidate_pairs(poses, half_w, g, index, sweep, grow=grow)
+        q = np.stack(local_pairs(poses, pi, index.points[qi]), axis=-1)
+        near = tool_part_codes(q[:, 0], q[:, 1], q[:, 2], half_w[pi], g, sweep, _pair_grow(q, t_max, chord)) > 0
+        pi, q = pi[near], q[near]
         if not len(pi):
             continue
-        q = np.stack(local_pairs(poses, pi, index.points[qi]), axis=-1)
         b = np.einsum("mji,kj->mki", poses[:, :3, :3], dp)
         hw = half_w[pi]
         for k in range(K):  # one perturbation at a time: memory stays (n, 3)
@@ -84,8 +99,10 @@ def parallel_success(poses: np.ndarray, half_w: np.ndarray, item: ObstacleIndex,
     # contacts in the closing region
     depth = min(p.contact_depth, g.finger_length)
     pi, qi = candidate_pairs(poses, half_w, g, item, sweep, grow=grow, whole=True)
-    _, _, z0 = local_pairs(poses, pi, item.points[qi])
-    near = (z0 <= grow) & (z0 >= -depth - grow)  # only the points that may be in the contact band
+    q0 = np.stack(local_pairs(poses, pi, item.points[qi]), axis=-1)
+    room = _pair_grow(q0, t_max, chord)
+    near = ((np.abs(q0[:, 0]) < half_w[pi] + room) & (np.abs(q0[:, 1]) <= g.finger_depth / 2 + room)
+            & (q0[:, 2] <= room) & (q0[:, 2] >= -depth - room))  # only the points that may be in the contact band
     pi, qi = pi[near], qi[near]
     loc = _perturbed_local(poses, pi, item.points[qi], dp, dR) if len(pi) else np.zeros((0, K, 3))
     hw = half_w[pi, None]
