@@ -423,8 +423,8 @@ def swept_collisions(
 
 
 def candidate_pairs(poses: np.ndarray, half_w: np.ndarray, gripper: GripperSpec, index: ObstacleIndex,
-                    params: SweepParams, *, grow: float = 0.0, whole: bool = False, block: int = 64
-                    ) -> tuple[np.ndarray, np.ndarray]:
+                    params: SweepParams, *, grow: float = 0.0, whole: bool = False, block: int = 64,
+                    return_local: bool = False) -> tuple[np.ndarray, ...]:
     """(pose, point) index pairs of the points that may lie in the swept tool grown by ``grow``.
 
     Parameters
@@ -443,16 +443,22 @@ def candidate_pairs(poses: np.ndarray, half_w: np.ndarray, gripper: GripperSpec,
     block : int
         Poses per block.
 
+    return_local : bool
+        Also return the points' tool-frame coordinates.
+
     Returns
     -------
     pose_idx, point_idx : (n,) intp
+    x, y, z : (n,) float
+        With ``return_local``.
     """
     M = len(poses)
+    none = (np.zeros(0, np.intp), np.zeros(0, np.intp)) + ((np.zeros(0),) * 3 if return_local else ())
     if not len(index) or not M:
-        return np.zeros(0, np.intp), np.zeros(0, np.intp)
+        return none
     g_cell = grow + index.half_diagonal
     zmax, zmin, rmax2 = _bounds(gripper, half_w, params, g_cell)
-    pose_out, pt_out = [], []
+    pose_out, pt_out, loc_out = [], [], []
     for a in range(0, M, max(1, int(block))):
         blk = slice(a, min(a + int(block), M))
         x, y, z = frame_coordinates(poses[blk], index.centres)
@@ -471,9 +477,15 @@ def candidate_pairs(poses: np.ndarray, half_w: np.ndarray, gripper: GripperSpec,
                 keep = tool_part_codes(px, py, pz, half_w[ps], gripper, params, grow) > 0
             pose_out.append(ps[keep])
             pt_out.append(qs[keep])
+            if return_local:
+                loc_out.append(np.stack([px[keep], py[keep], pz[keep]], axis=-1))
     if not pose_out:
-        return np.zeros(0, np.intp), np.zeros(0, np.intp)
-    return np.concatenate(pose_out), np.concatenate(pt_out)
+        return none
+    out = (np.concatenate(pose_out), np.concatenate(pt_out))
+    if return_local:
+        loc = np.concatenate(loc_out)
+        out += (loc[:, 0], loc[:, 1], loc[:, 2])
+    return out
 
 
 def _sweep(P: np.ndarray, half_w: np.ndarray, gripper: GripperSpec, obstacles: Any, walls: Walls | None,
@@ -484,9 +496,8 @@ def _sweep(P: np.ndarray, half_w: np.ndarray, gripper: GripperSpec, obstacles: A
     head = np.zeros(M, dtype=bool)
     if obstacles is not None:
         index = obstacles if isinstance(obstacles, ObstacleIndex) else ObstacleIndex(obstacles, p.cell)
-        pi, qi = candidate_pairs(P, half_w, gripper, index, p, block=block)
+        pi, qi, x, y, z = candidate_pairs(P, half_w, gripper, index, p, block=block, return_local=True)
         if len(pi):
-            x, y, z = local_pairs(P, pi, index.points[qi])
             code = tool_part_codes(x, y, z, half_w[pi], gripper, p, 0.0)
             head[pi[(code == FINGERS) | (code == CUP)]] = True
             body[pi[code == BODY]] = True

@@ -9,17 +9,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..collision import (ObstacleIndex, SweepParams, Walls, candidate_pairs, local_pairs, swept_collisions,
+from ..collision import (ObstacleIndex, SweepParams, Walls, candidate_pairs, swept_collisions,
                          tool_part_codes)
 from ..grippers import GripperSpec
 from .params import RobustParams
 
 __all__ = ["parallel_success", "perturbed_poses"]
 
-def _perturbed_local(poses: np.ndarray, pi: np.ndarray, pts: np.ndarray, dp: np.ndarray, dR: np.ndarray
+def _perturbed_local(poses: np.ndarray, pi: np.ndarray, q: np.ndarray, dp: np.ndarray, dR: np.ndarray
                      ) -> np.ndarray:
-    """(n, K, 3) coordinates of the pairs' points in each perturbed tool frame."""
-    q = np.stack(local_pairs(poses, pi, pts), axis=-1)  # nominal frame
+    """(n, K, 3) coordinates, in each perturbed tool frame, of points at ``q`` (n, 3) in the nominal frame."""
     b = np.einsum("mji,kj->mki", poses[:, :3, :3], dp)[pi]  # the translation error, nominal frame
     out = np.empty((len(pi), len(dp), 3))
     for k in range(len(dp)):  # one small matrix product per perturbation
@@ -81,8 +80,8 @@ def parallel_success(poses: np.ndarray, half_w: np.ndarray, item: ObstacleIndex,
     for index in (item, obstacles):
         if index is None:
             continue
-        pi, qi = candidate_pairs(poses, half_w, g, index, sweep, grow=grow)
-        q = np.stack(local_pairs(poses, pi, index.points[qi]), axis=-1)
+        pi, _, *xyz = candidate_pairs(poses, half_w, g, index, sweep, grow=grow, return_local=True)
+        q = np.stack(xyz, axis=-1)
         near = tool_part_codes(q[:, 0], q[:, 1], q[:, 2], half_w[pi], g, sweep, _pair_grow(q, t_max, chord)) > 0
         pi, q = pi[near], q[near]
         if not len(pi):
@@ -98,13 +97,13 @@ def parallel_success(poses: np.ndarray, half_w: np.ndarray, item: ObstacleIndex,
         clear &= ~swept_collisions(pert, g, None, widths=np.repeat(2 * half_w, K), walls=walls, params=sweep).hit
     # contacts in the closing region
     depth = min(p.contact_depth, g.finger_length)
-    pi, qi = candidate_pairs(poses, half_w, g, item, sweep, grow=grow, whole=True)
-    q0 = np.stack(local_pairs(poses, pi, item.points[qi]), axis=-1)
+    pi, qi, *xyz = candidate_pairs(poses, half_w, g, item, sweep, grow=grow, whole=True, return_local=True)
+    q0 = np.stack(xyz, axis=-1)
     room = _pair_grow(q0, t_max, chord)
     near = ((np.abs(q0[:, 0]) < half_w[pi] + room) & (np.abs(q0[:, 1]) <= g.finger_depth / 2 + room)
             & (q0[:, 2] <= room) & (q0[:, 2] >= -depth - room))  # only the points that may be in the contact band
-    pi, qi = pi[near], qi[near]
-    loc = _perturbed_local(poses, pi, item.points[qi], dp, dR) if len(pi) else np.zeros((0, K, 3))
+    pi, q0 = pi[near], q0[near]
+    loc = _perturbed_local(poses, pi, q0, dp, dR)
     hw = half_w[pi, None]
     inreg = ((np.abs(loc[..., 0]) < hw) & (np.abs(loc[..., 1]) <= g.finger_depth / 2)
              & (loc[..., 2] <= 0) & (loc[..., 2] >= -depth))
