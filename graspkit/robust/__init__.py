@@ -40,7 +40,7 @@ from ..errors import InvalidParameterError
 from ..grasp import Grasps
 from ..grippers import GripperSpec, get_gripper
 from .fingers import parallel_success
-from .params import RobustParams, check_imprecision, estimate_mass, perturbations, support_level
+from .params import RobustParams, check_imprecision, check_up, estimate_mass, perturbations, support_level
 from .soft import SoftPinch, soft_pinch, soft_pinch_success
 from .suction import suction_success
 
@@ -102,8 +102,6 @@ def p_success(
         ``p_success`` and the mean factors (``coverage``, ``overhang``, ``planarity``, ``wrench_use``
         for suction; ``clear``, ``contact_angle_deg``, ``width`` for two fingers).
     """
-    from ..planners import check_up
-
     p = params or RobustParams()
     sw = sweep or SweepParams()
     g = get_gripper(gripper)

@@ -110,6 +110,20 @@ class RobustParams:
                                         f"({self.max_mass})")
 
 
+def as_rng(rng: None | int | np.random.Generator) -> np.random.Generator:
+    """The package's shared ``rng`` validator (the one place this package imports it from)."""
+    from ..planners import as_rng as _as_rng
+
+    return _as_rng(rng)
+
+
+def check_up(up: Any) -> np.ndarray:
+    """The package's shared ``up`` validator: a unit (3,) vector (the one place this package imports it from)."""
+    from ..planners import check_up as _check_up
+
+    return _check_up(up)
+
+
 def check_imprecision(imprecision: Any) -> tuple[float, float]:
     try:
         pos, rot = (float(v) for v in imprecision)
@@ -140,8 +154,6 @@ def perturbations(imprecision: Any = (0.01, 2.0), samples: int = 16, rng: None |
     dR : (K, 3, 3) float
         Rotations in the tool frame, about the tool centre point.
     """
-    from ..planners import as_rng  # the shared validator (moves below the planners with the layering)
-
     pos, rot = check_imprecision(imprecision)
     if not isinstance(samples, (int, np.integer)) or not 1 <= samples <= 4096:
         raise InvalidParameterError(f"samples must be an int in [1, 4096], got {samples!r}")
@@ -176,8 +188,6 @@ def estimate_mass(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), floor_height
     com : (3,) float
         Centre of mass in the cloud frame (m).
     """
-    from ..planners import check_up
-
     p = params or RobustParams()
     pts = as_points(points, name="points", min_points=1)
     u = check_up(up)

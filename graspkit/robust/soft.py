@@ -17,7 +17,7 @@ from ..collision import half_openings
 from ..errors import InvalidParameterError
 from ..grippers import GripperSpec, get_gripper
 from .fingers import perturbed_poses
-from .params import RobustParams, perturbations, support_level
+from .params import RobustParams, check_up, perturbations, support_level
 
 __all__ = ["SoftPinch", "soft_pinch", "soft_pinch_success"]
 
@@ -103,8 +103,6 @@ def soft_pinch_success(poses: np.ndarray, points: PointsLike, gripper: GripperSp
         Support height along ``up``; default the segment's lowest points (1st percentile).
     params : RobustParams, optional
     """
-    from ..planners import check_up
-
     p = params or RobustParams()
     u = check_up(up)
     pts = as_points(points, name="points", min_points=1)
@@ -153,8 +151,6 @@ def soft_pinch(points: PointsLike, gripper: str | GripperSpec = "pincher", *, up
     -------
     SoftPinch
     """
-    from ..planners import check_up
-
     p = params or RobustParams()
     g = get_gripper(gripper)
     if g.is_suction:

@@ -76,11 +76,14 @@ def suction_success(poses: np.ndarray, index: ObstacleIndex, g: GripperSpec, up:
     w = present.astype(np.float64)
     x, y, hz = q[..., 0], q[..., 1], np.where(present, h, 0.0)
     # weighted least-squares plane h = a x + b y + c through the observed lip points
-    cols = np.stack([x, y, np.ones_like(x)], axis=-1)  # (M, K, S, 3)
-    A = np.einsum("mks,mksi,mksj->mkij", w, cols, cols) + 1e-12 * np.eye(3)
-    rhs = np.einsum("mks,mksi,mks->mki", w, cols, hz)
+    wx, wy = w * x, w * y
+    A = np.stack([np.stack([(wx * x).sum(2), (wx * y).sum(2), wx.sum(2)], -1),
+                  np.stack([(wx * y).sum(2), (wy * y).sum(2), wy.sum(2)], -1),
+                  np.stack([wx.sum(2), wy.sum(2), w.sum(2)], -1)], -2) + 1e-12 * np.eye(3)
+    rhs = np.stack([(wx * hz).sum(2), (wy * hz).sum(2), (w * hz).sum(2)], -1)
     coef = np.linalg.solve(A, rhs[..., None])[..., 0]
-    res = np.where(present, hz - np.einsum("mksi,mki->mks", cols, coef), np.nan)
+    fit = coef[..., 0, None] * x + coef[..., 1, None] * y + coef[..., 2, None]
+    res = np.where(present, hz - fit, np.nan)
     n_present = present.sum(axis=2)
     rms = np.sqrt(np.nansum(res ** 2, axis=2) / np.maximum(n_present, 1))
     ok = (present & (np.abs(np.nan_to_num(res, nan=np.inf)) <= p.seal_tolerance)).reshape(M, K, J, I)
