@@ -424,7 +424,7 @@ def swept_collisions(
 
 def candidate_pairs(poses: np.ndarray, half_w: np.ndarray, gripper: GripperSpec, index: ObstacleIndex,
                     params: SweepParams, *, grow: float = 0.0, whole: bool = False, block: int = 64,
-                    return_local: bool = False) -> tuple[np.ndarray, ...]:
+                    return_local: bool = False, depth: float | None = None) -> tuple[np.ndarray, ...]:
     """(pose, point) index pairs of the points that may lie in the swept tool grown by ``grow``.
 
     Parameters
@@ -445,6 +445,8 @@ def candidate_pairs(poses: np.ndarray, half_w: np.ndarray, gripper: GripperSpec,
 
     return_local : bool
         Also return the points' tool-frame coordinates.
+    depth : float, optional
+        With ``whole``: keep only points less than ``depth + grow`` behind the contact.
 
     Returns
     -------
@@ -458,6 +460,8 @@ def candidate_pairs(poses: np.ndarray, half_w: np.ndarray, gripper: GripperSpec,
         return none
     g_cell = grow + index.half_diagonal
     zmax, zmin, rmax2 = _bounds(gripper, half_w, params, g_cell)
+    z_floor = -np.inf if (depth is None or not whole) else -depth - grow
+    zmin = max(zmin, z_floor - index.half_diagonal)
     pose_out, pt_out, loc_out = [], [], []
     for a in range(0, M, max(1, int(block))):
         blk = slice(a, min(a + int(block), M))
@@ -472,7 +476,7 @@ def candidate_pairs(poses: np.ndarray, half_w: np.ndarray, gripper: GripperSpec,
             px, py, pz = local_pairs(poses, ps, index.points[qs])
             if whole:
                 zx, zn, r2 = _bounds(gripper, half_w, params, grow)
-                keep = (pz <= zx) & (pz >= zn) & (px * px + py * py <= r2)
+                keep = (pz <= zx) & (pz >= max(zn, z_floor)) & (px * px + py * py <= r2)
             else:
                 keep = tool_part_codes(px, py, pz, half_w[ps], gripper, params, grow) > 0
             pose_out.append(ps[keep])

@@ -16,15 +16,6 @@ from .params import RobustParams
 
 __all__ = ["parallel_success", "perturbed_poses"]
 
-def _perturbed_local(poses: np.ndarray, pi: np.ndarray, q: np.ndarray, dp: np.ndarray, dR: np.ndarray
-                     ) -> np.ndarray:
-    """(n, K, 3) coordinates, in each perturbed tool frame, of points at ``q`` (n, 3) in the nominal frame."""
-    b = np.einsum("mji,kj->mki", poses[:, :3, :3], dp)[pi]  # the translation error, nominal frame
-    out = np.empty((len(pi), len(dp), 3))
-    for k in range(len(dp)):  # one small matrix product per perturbation
-        out[:, k] = (q - b[:, k]) @ dR[k]
-    return out
-
 
 def _grow(g: GripperSpec, dp: np.ndarray, dR: np.ndarray, sweep: SweepParams, half_w: np.ndarray
           ) -> tuple[float, float, float]:
@@ -76,6 +67,7 @@ def parallel_success(poses: np.ndarray, half_w: np.ndarray, item: ObstacleIndex,
     """Per-pose success ``(M, K)`` of two-finger grasps and its factors."""
     M, K = len(poses), len(dp)
     grow, t_max, chord = _grow(g, dp, dR, sweep, half_w)
+    b = np.einsum("mji,kj->kmi", poses[:, :3, :3], dp)  # (K, M, 3): each translation error in each nominal frame
     clear = np.ones(M * K, dtype=bool)
     for index in (item, obstacles):
         if index is None:
@@ -86,10 +78,9 @@ def parallel_success(poses: np.ndarray, half_w: np.ndarray, item: ObstacleIndex,
         pi, q = pi[near], q[near]
         if not len(pi):
             continue
-        b = np.einsum("mji,kj->mki", poses[:, :3, :3], dp)
         hw = half_w[pi]
         for k in range(K):  # one perturbation at a time: memory stays (n, 3)
-            loc = (q - b[pi, k]) @ dR[k]
+            loc = (q - b[k][pi]) @ dR[k]
             hit = tool_part_codes(loc[:, 0], loc[:, 1], loc[:, 2], hw, g, sweep, 0.0) > 0
             clear[pi[hit] * K + k] = False
     if walls is not None:
@@ -97,18 +88,22 @@ def parallel_success(poses: np.ndarray, half_w: np.ndarray, item: ObstacleIndex,
         clear &= ~swept_collisions(pert, g, None, widths=np.repeat(2 * half_w, K), walls=walls, params=sweep).hit
     # contacts in the closing region
     depth = min(p.contact_depth, g.finger_length)
-    pi, qi, *xyz = candidate_pairs(poses, half_w, g, item, sweep, grow=grow, whole=True, return_local=True)
+    pi, qi, *xyz = candidate_pairs(poses, half_w, g, item, sweep, grow=grow, whole=True, return_local=True,
+                                   depth=depth)
     q0 = np.stack(xyz, axis=-1)
     room = _pair_grow(q0, t_max, chord)
     near = ((np.abs(q0[:, 0]) < half_w[pi] + room) & (np.abs(q0[:, 1]) <= g.finger_depth / 2 + room)
             & (q0[:, 2] <= room) & (q0[:, 2] >= -depth - room))  # only the points that may be in the contact band
     pi, q0 = pi[near], q0[near]
-    loc = _perturbed_local(poses, pi, q0, dp, dR)
-    hw = half_w[pi, None]
-    inreg = ((np.abs(loc[..., 0]) < hw) & (np.abs(loc[..., 1]) <= g.finger_depth / 2)
-             & (loc[..., 2] <= 0) & (loc[..., 2] >= -depth))
-    flat = pi[:, None] * K + np.arange(K)[None]
-    fi, lo = flat[inreg], loc[inreg]
+    hw = half_w[pi]
+    fis, los = [np.zeros(0, np.intp)], [np.zeros((0, 3))]
+    for k in range(K):  # one perturbation at a time; keep the entries in the closing region
+        lk = (q0 - b[k][pi]) @ dR[k]
+        inreg = ((np.abs(lk[:, 0]) < hw) & (np.abs(lk[:, 1]) <= g.finger_depth / 2)
+                 & (lk[:, 2] <= 0) & (lk[:, 2] >= -depth))
+        fis.append(pi[inreg] * K + k)
+        los.append(lk[inreg])
+    fi, lo = np.concatenate(fis), np.concatenate(los)
     n_in = np.bincount(fi, minlength=M * K)
     xmin = np.full(M * K, np.inf)
     xmax = np.full(M * K, -np.inf)
