@@ -45,7 +45,8 @@ class RobustParams:
     lip_directions, lip_radii : int
         Lip samples: directions around the hole, radii across the lip.
     height_cell : float
-        Cell of the local height maps (m).
+        Smallest cell of the local height maps (m); a sparser cloud gets its median distance to
+        the 6th neighbour (about 1.4 point spacings).
     density : float
         Item density when no ``mass`` is given (kg/m^3): 250, the median over the 40 ARC'17 catalog
         items of official weight over convex-hull volume (command in docs/robust.md).

@@ -8,6 +8,7 @@ Mahler et al., "Dex-Net 3.0" (ICRA 2018): seal on the observed surface and the s
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..collision import ObstacleIndex, frame_coordinates, local_pairs
 from ..grippers import GripperSpec
@@ -53,14 +54,26 @@ def _height_maps(poses: np.ndarray, index: ObstacleIndex, half: float, cell: flo
     return np.where(np.isnan(H) & (cnt >= 3), fill, H)
 
 
+def _spacing(pts: np.ndarray, n: int = 1000, k: int = 6) -> float:
+    """Median distance from a point to its ``k``-th neighbour (m), on an even subset of ``n`` points.
+
+    On a surface of density rho that is ``sqrt(k / (pi rho))``: about 1.4 point spacings for k = 6,
+    and it also spans the gaps between a scanner's lines, where the nearest neighbour does not."""
+    if len(pts) <= k:
+        return 0.0
+    sub = pts[np.linspace(0, len(pts) - 1, min(n, len(pts))).astype(np.intp)]
+    d, _ = cKDTree(pts).query(sub, k=k + 1)
+    return float(np.median(d[:, k]))
+
+
 def suction_success(poses: np.ndarray, index: ObstacleIndex, g: GripperSpec, up: np.ndarray, mass: float,
                      com: np.ndarray, dp: np.ndarray, dR: np.ndarray, p: RobustParams) -> dict[str, np.ndarray]:
     """Per-pose success ``(M, K)`` of suction grasps and its factors."""
     M, K = len(poses), len(dp)
     ring, radii, dr = _lip_layout(g, p)
     J, I = ring.shape[:2]
-    half = g.cup_radius + np.linalg.norm(dp, axis=1).max(initial=0.0) + p.height_cell
-    cell = p.height_cell
+    cell = max(p.height_cell, _spacing(index.points))  # a sparse cloud needs larger cells
+    half = g.cup_radius + np.linalg.norm(dp, axis=1).max(initial=0.0) + cell
     H = _height_maps(poses, index, half, cell, depth=0.03)
     G = H.shape[1]
     R = poses[:, :3, :3]
