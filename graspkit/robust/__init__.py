@@ -129,10 +129,10 @@ def p_success(
             out = parallel_success(P, half_w, ObstacleIndex(seg, sw.cell), obs, g, dp, dR, p, sw, walls)
     res = {"p_success": np.clip(out["success"].mean(axis=1), 0.0, 1.0)}
     for k, v in out.items():
-        if k != "success":
-            with np.errstate(invalid="ignore"):
-                res[k] = np.nanmean(np.where(np.isfinite(v), v, np.nan), axis=1) if np.isfinite(v).any() else \
-                    np.full(M, np.nan)
+        if k != "success":  # the mean of each factor over the poses where it is defined (NaN where none is)
+            ok = np.isfinite(v)
+            n = ok.sum(axis=1)
+            res[k] = np.where(n > 0, np.where(ok, v, 0.0).sum(axis=1) / np.maximum(n, 1), np.nan)
     return res
 
 
