@@ -1,0 +1,134 @@
+"""Two fingers under pose error: clear the observed points, touch in the closing region, stay in the cone.
+
+References
+----------
+ten Pas and Platt (antipodal hands on point clouds); Mahler et al., "Dex-Net 2.0".
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..collision import (ObstacleIndex, SweepParams, Walls, candidate_pairs, swept_collisions,
+                         tool_part_codes)
+from ..grippers import GripperSpec
+from .params import RobustParams
+
+__all__ = ["parallel_success", "perturbed_poses"]
+
+
+def _grow(g: GripperSpec, dp: np.ndarray, dR: np.ndarray, sweep: SweepParams, half_w: np.ndarray
+          ) -> tuple[float, float, float]:
+    """Bounds on how far a tool point moves under the drawn perturbations.
+
+    Returns the largest displacement of any tool point (m), the largest translation (m) and the
+    largest rotation's chord factor: a tool point at distance ``r`` from the tool centre point moves
+    at most ``t + c r``, so one that reaches a point at distance ``s`` was within
+    ``(t + c s) / (1 - c)`` of it."""
+    ang = np.arccos(np.clip((np.trace(dR, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0))
+    chord = float(np.max(2 * np.sin(ang / 2), initial=0.0))
+    t = float(np.max(np.linalg.norm(dp, axis=1), initial=0.0))
+    lever = np.hypot(g.body_length + sweep.approach_distance,
+                     max(float(half_w.max(initial=0.0)) + g.finger_thickness, g.palm_width / 2, g.wrist_radius,
+                         g.cup_radius))
+    return t + chord * lever, t, chord
+
+
+def _pair_grow(q: np.ndarray, t: float, chord: float) -> np.ndarray:
+    """(n,) room each pair's point needs: the displacement bound of a tool point near it."""
+    return (t + chord * np.linalg.norm(q, axis=1)) / max(1.0 - chord, 1e-6) + 1e-4
+
+
+def _patch_normals(n_idx: np.ndarray, loc: np.ndarray, sel: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """Contact-patch normals ``(size, 3)`` (tool frame) and point counts from per-entry moments.
+
+    A patch seen face-on from the approach (its normal within 45 deg of z) is an edge of the visible
+    surface: the contact is on the unseen side below it, taken as extruded along the approach, and
+    its normal is the in-plane normal of the edge."""
+    idx, v = n_idx[sel], loc[sel]
+    cnt = np.bincount(idx, minlength=size).astype(np.float64)
+    mean = np.stack([np.bincount(idx, v[:, i], size) for i in range(3)], -1) / np.maximum(cnt, 1)[:, None]
+    d = v - mean[idx]
+    cov = np.stack([np.bincount(idx, d[:, i] * d[:, j], size) for i in range(3) for j in range(3)], -1)
+    cov = cov.reshape(size, 3, 3) / np.maximum(cnt, 1)[:, None, None]
+    _, vec = np.linalg.eigh(cov + 1e-12 * np.eye(3))
+    n3 = vec[..., 0]
+    c2 = cov[:, :2, :2]
+    _, v2 = np.linalg.eigh(c2 + 1e-12 * np.eye(2))
+    n2 = np.concatenate([v2[..., 0], np.zeros((size, 1))], axis=1)
+    face_on = np.abs(n3[:, 2]) > np.cos(np.pi / 4)
+    n = np.where(face_on[:, None], n2, n3)
+    return np.where((cnt >= 3)[:, None], n, np.array([1.0, 0.0, 0.0])), cnt
+
+
+def parallel_success(poses: np.ndarray, half_w: np.ndarray, item: ObstacleIndex, obstacles: ObstacleIndex | None,
+                      g: GripperSpec, dp: np.ndarray, dR: np.ndarray, p: RobustParams, sweep: SweepParams,
+                      walls: Walls | None) -> dict[str, np.ndarray]:
+    """Per-pose success ``(M, K)`` of two-finger grasps and its factors."""
+    M, K = len(poses), len(dp)
+    grow, t_max, chord = _grow(g, dp, dR, sweep, half_w)
+    b = np.einsum("mji,kj->kmi", poses[:, :3, :3], dp)  # (K, M, 3): each translation error in each nominal frame
+    clear = np.ones(M * K, dtype=bool)
+    for index in (item, obstacles):
+        if index is None:
+            continue
+        pi, _, *xyz = candidate_pairs(poses, half_w, g, index, sweep, grow=grow, return_local=True)
+        q = np.stack(xyz, axis=-1)
+        near = tool_part_codes(q[:, 0], q[:, 1], q[:, 2], half_w[pi], g, sweep, _pair_grow(q, t_max, chord)) > 0
+        pi, q = pi[near], q[near]
+        if not len(pi):
+            continue
+        hw = half_w[pi]
+        for k in range(K):  # one perturbation at a time: memory stays (n, 3)
+            loc = (q - b[k][pi]) @ dR[k]
+            hit = tool_part_codes(loc[:, 0], loc[:, 1], loc[:, 2], hw, g, sweep, 0.0) > 0
+            clear[pi[hit] * K + k] = False
+    if walls is not None:
+        pert = perturbed_poses(poses, dp, dR)
+        clear &= ~swept_collisions(pert, g, None, widths=np.repeat(2 * half_w, K), walls=walls, params=sweep).hit
+    # contacts in the closing region
+    depth = min(p.contact_depth, g.finger_length)
+    pi, qi, *xyz = candidate_pairs(poses, half_w, g, item, sweep, grow=grow, whole=True, return_local=True,
+                                   depth=depth)
+    q0 = np.stack(xyz, axis=-1)
+    room = _pair_grow(q0, t_max, chord)
+    near = ((np.abs(q0[:, 0]) < half_w[pi] + room) & (np.abs(q0[:, 1]) <= g.finger_depth / 2 + room)
+            & (q0[:, 2] <= room) & (q0[:, 2] >= -depth - room))  # only the points that may be in the contact band
+    pi, q0 = pi[near], q0[near]
+    hw = half_w[pi]
+    fis, los = [np.zeros(0, np.intp)], [np.zeros((0, 3))]
+    for k in range(K):  # one perturbation at a time; keep the entries in the closing region
+        lk = (q0 - b[k][pi]) @ dR[k]
+        inreg = ((np.abs(lk[:, 0]) < hw) & (np.abs(lk[:, 1]) <= g.finger_depth / 2)
+                 & (lk[:, 2] <= 0) & (lk[:, 2] >= -depth))
+        fis.append(pi[inreg] * K + k)
+        los.append(lk[inreg])
+    fi, lo = np.concatenate(fis), np.concatenate(los)
+    n_in = np.bincount(fi, minlength=M * K)
+    xmin = np.full(M * K, np.inf)
+    xmax = np.full(M * K, -np.inf)
+    np.minimum.at(xmin, fi, lo[:, 0])
+    np.maximum.at(xmax, fi, lo[:, 0])
+    left = lo[:, 0] <= xmin[fi] + p.pad_depth
+    right = lo[:, 0] >= xmax[fi] - p.pad_depth
+    nl, cl = _patch_normals(fi, lo, left, M * K)
+    nr, cr = _patch_normals(fi, lo, right, M * K)
+    cos_cone = np.cos(np.arctan(p.finger_friction))
+    width = xmax - xmin
+    grip = ((n_in >= p.min_contact_points) & (cl >= 1) & (cr >= 1) & (width >= g.min_opening)
+            & (np.abs(nl[:, 0]) >= cos_cone) & (np.abs(nr[:, 0]) >= cos_cone))
+    success = (clear & grip).astype(np.float64).reshape(M, K)
+    ang = np.degrees(np.arccos(np.clip(np.minimum(np.abs(nl[:, 0]), np.abs(nr[:, 0])), 0.0, 1.0)))
+    return {"success": success, "clear": clear.reshape(M, K).astype(np.float64),
+            "contact_angle_deg": ang.reshape(M, K), "width": np.where(np.isfinite(width), width, np.nan).reshape(M, K)}
+
+
+def perturbed_poses(poses: np.ndarray, dp: np.ndarray, dR: np.ndarray) -> np.ndarray:
+    """(M*K, 4, 4): each pose under each perturbation (grasp-major)."""
+    M, K = len(poses), len(dp)
+    out = np.repeat(poses, K, axis=0)
+    out[:, :3, :3] = np.einsum("mij,kjl->mkil", poses[:, :3, :3], dR).reshape(M * K, 3, 3)
+    out[:, :3, 3] = (poses[:, None, :3, 3] + dp[None]).reshape(M * K, 3)
+    return out
+
+
