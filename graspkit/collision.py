@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from .cloud.sac import _single_threaded_blas
+from ._threads import blas_limit
 from .errors import InvalidParameterError
 from .grippers import GripperSpec
 from .transforms import check_pose
@@ -418,7 +418,7 @@ def swept_collisions(
     P, half_w = half_openings(poses, gripper, widths)
     if len(P) == 0:
         return SweepResult(np.zeros(0, dtype=bool), np.zeros(0, dtype=np.int8))
-    with _single_threaded_blas():  # small products: BLAS threads only add synchronisation
+    with blas_limit(1):  # small products: BLAS threads only add synchronisation
         return _sweep(P, half_w, gripper, obstacles, walls, p, block)
 
 

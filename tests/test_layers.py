@@ -21,7 +21,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "graspkit"
 LAYERS: dict[str, int] = {
     "graspkit.errors": 0,
     "graspkit._validate": 1,
-    "graspkit._cli_util": 1,  # the command lines' shared helpers: a leaf on errors alone
+    "graspkit._cli_util": 1,
+    "graspkit._threads": 1,  # the command lines' shared helpers: a leaf on errors alone
     "graspkit.transforms": 2,
     "graspkit.grippers": 2,
     "graspkit.metrics": 2,

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from ..cloud.filters import voxel_downsample
-from ..cloud.sac import _single_threaded_blas
+from .._threads import blas_limit
 from ..cloud.types import PointsLike, as_points
 from ..collision import REASON_NAMES, ObstacleIndex, SweepParams, Walls, half_openings, swept_collisions
 from ..errors import InvalidParameterError
@@ -114,7 +114,7 @@ def p_success(
     M = len(P)
     if M == 0:
         return {"p_success": np.zeros(0)}
-    with _single_threaded_blas():
+    with blas_limit(1):
         seg = voxel_downsample(pts, p.voxel) if len(pts) > 1 else pts
         if g.is_suction:
             m, com = estimate_mass(pts, up=u, floor_height=floor_height, params=p)

@@ -14,6 +14,7 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
 from ..cloud.types import PointsLike, as_points
+from .._validate import as_rng, check_up
 from ..errors import InvalidParameterError
 from ..transforms import matrix_from_axis_angle
 
@@ -109,20 +110,6 @@ class RobustParams:
         if self.min_mass > self.max_mass:
             raise InvalidParameterError(f"RobustParams.min_mass ({self.min_mass}) must not exceed max_mass "
                                         f"({self.max_mass})")
-
-
-def as_rng(rng: None | int | np.random.Generator) -> np.random.Generator:
-    """The package's shared ``rng`` validator (the one place this package imports it from)."""
-    from ..planners import as_rng as _as_rng
-
-    return _as_rng(rng)
-
-
-def check_up(up: Any) -> np.ndarray:
-    """The package's shared ``up`` validator: a unit (3,) vector (the one place this package imports it from)."""
-    from ..planners import check_up as _check_up
-
-    return _check_up(up)
 
 
 def check_imprecision(imprecision: Any) -> tuple[float, float]:
