@@ -38,11 +38,15 @@ from .outcome import OutcomeParams, evaluate_poses
 from .world import make_world
 
 __all__ = ["ImprecisionParams", "perturb_poses", "AttemptRecord", "TrialResults", "isolated_trials",
-           "resolve_items", "strategy_label"]
+           "resolve_items", "strategy_label", "frame_obstacles", "run_attempt"]
 
 log = logging.getLogger(__name__)
 
 _MEAN_NORM_3D = float(np.sqrt(8.0 / np.pi))  # E|e| / sigma for an isotropic 3-D Gaussian
+
+#: ``AttemptRecord.p_success`` without a prediction.  One shared NaN object, so that records
+#: compare equal (``==``) after a JSON round trip.
+NO_PREDICTION = float("nan")
 
 
 @dataclass(frozen=True)
@@ -145,6 +149,11 @@ class AttemptRecord:
         The planned and the executed 4x4 pose (world).
     metrics : dict
         The outcome model's numbers for the executed pose.
+    p_success : float
+        The planner's predicted chance of success of the executed grasp (its
+        ``meta["p_success"]``), NaN when the planner gives none or no grasp was executed.
+    n_obstacles : int
+        Obstacle points handed to the planner (0 with ``obstacles=False``).
     """
 
     item: str
@@ -162,6 +171,21 @@ class AttemptRecord:
     pose: list | None = None
     executed_pose: list | None = None
     metrics: dict[str, float | None] = field(default_factory=dict)
+    p_success: float = NO_PREDICTION
+    n_obstacles: int = 0
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready fields (a NaN ``p_success`` becomes None)."""
+        d = asdict(self)
+        d["p_success"] = None if not np.isfinite(self.p_success) else float(self.p_success)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "AttemptRecord":
+        d = dict(d)
+        p = d.get("p_success")
+        d["p_success"] = NO_PREDICTION if p is None or not np.isfinite(p) else float(p)
+        return cls(**d)
 
 
 _STRATEGY_NAMES = {"cna": "CNA", "haf": "HAF", "agile": "AGILE", "centroid": "Centroid"}
@@ -272,7 +296,7 @@ class TrialResults:
             "reason_counts": self.reason_counts(),
             "timing": self.timing(),
             "config": self.config,
-            "records": [asdict(r) for r in self.records],
+            "records": [r.to_dict() for r in self.records],
         }
 
     def to_json(self, **kwargs: Any) -> str:
@@ -280,7 +304,7 @@ class TrialResults:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> "TrialResults":
-        recs = [AttemptRecord(**r) for r in d.get("records", [])]
+        recs = [AttemptRecord.from_dict(r) for r in d.get("records", [])]
         return cls(planner=d["planner"], gripper=d["gripper"], attempts=int(d["attempts"]), seed=int(d["seed"]),
                    records=recs, config=dict(d.get("config", {})), wall_s=float(d.get("wall_s", 0.0)))
 
@@ -316,11 +340,16 @@ def resolve_items(items: str | Sequence[str], gripper: str | GripperSpec | None 
 
 
 def _planner_callable(planner: str | Callable[..., Grasps], planner_params: Mapping[str, Any]) -> tuple[str, Callable]:
+    """``planner`` as ``run(cloud, spec, rng, obstacles) -> Grasps``.
+
+    ``obstacles`` is None (not passed on) or an ``(M, 3)`` array, passed as ``obstacles=``.
+    """
     if callable(planner):
         name = getattr(planner, "__name__", "custom")
 
-        def run(cloud: Any, spec: GripperSpec, rng: np.random.Generator) -> Grasps:
-            return planner(cloud, gripper=spec, up=np.array([0.0, 0.0, 1.0]), rng=rng, **planner_params)
+        def run(cloud: Any, spec: GripperSpec, rng: np.random.Generator, obstacles: np.ndarray | None) -> Grasps:
+            extra = {} if obstacles is None else {"obstacles": obstacles}
+            return planner(cloud, gripper=spec, up=np.array([0.0, 0.0, 1.0]), rng=rng, **extra, **planner_params)
 
         return name, run
     if not isinstance(planner, str):
@@ -329,10 +358,41 @@ def _planner_callable(planner: str | Callable[..., Grasps], planner_params: Mapp
 
     get_planner(planner)  # fail early with UnknownMethodError
 
-    def run_named(cloud: Any, spec: GripperSpec, rng: np.random.Generator) -> Grasps:
-        return plan_grasps(cloud, method=planner, gripper=spec, rng=rng, **planner_params)
+    def run_named(cloud: Any, spec: GripperSpec, rng: np.random.Generator, obstacles: np.ndarray | None) -> Grasps:
+        extra = {} if obstacles is None else {"obstacles": obstacles}
+        return plan_grasps(cloud, method=planner, gripper=spec, rng=rng, **extra, **planner_params)
 
     return planner.lower(), run_named
+
+
+def frame_obstacles(frame: Any, segment_cloud: Any) -> np.ndarray:
+    """The rest of the frame: every observed point of ``frame`` that is not in ``segment_cloud``.
+
+    Parameters
+    ----------
+    frame : graspkit.scene.Render
+        The rendered frame.
+    segment_cloud : Cloud
+        The item's segment from :func:`graspkit.scene.segment` (its ``"pixel"`` field names the
+        frame pixels it holds, leaked border points included).
+
+    Returns
+    -------
+    (M, 3) float64
+        World-frame points (m), the frame of the segment: tote walls and floor and any neighbours.
+    """
+    valid = np.asarray(frame.valid).ravel().copy()
+    valid[np.asarray(segment_cloud.fields["pixel"], dtype=np.int64)] = False
+    return np.asarray(frame.cloud.points, dtype=np.float64)[valid]
+
+
+def _executed_p_success(grasps: Grasps) -> float:
+    """``meta["p_success"]`` of the first grasp, NaN when absent or not finite."""
+    p = grasps.meta.get("p_success") if len(grasps) else None
+    if p is None:
+        return NO_PREDICTION
+    v = float(np.asarray(p, dtype=np.float64).reshape(-1)[0])
+    return v if np.isfinite(v) else NO_PREDICTION
 
 
 def _robot_callable(robot: Any, spec: GripperSpec) -> Callable[[Grasps], tuple[Grasps, Grasps]] | None:
@@ -379,8 +439,13 @@ def run_attempt(
     camera: Any = None,
     sensor_noise: Any = "default",
     leakage_px: int = 2,
+    obstacles: bool = False,
 ) -> AttemptRecord:
-    """One attempt of the protocol (see :func:`isolated_trials`)."""
+    """One attempt of the protocol (see :func:`isolated_trials`).
+
+    ``plan`` is called as ``plan(cloud, spec, rng, obstacles)``, ``obstacles`` being the rest of the
+    frame (:func:`frame_obstacles`) or None with ``obstacles=False``.
+    """
     from ..scene import make_scene, render, segment
 
     params = params or OutcomeParams()
@@ -407,14 +472,17 @@ def run_attempt(
 
     if cloud is None or n_points == 0:
         return fail(R.T_NOT_FOUND, f"the item is not visible: {why}" if cloud is None else "empty segment")
+    obs = frame_obstacles(frame, cloud) if obstacles else None
+    n_obs = 0 if obs is None else len(obs)
+    t_sim = time.perf_counter() - t0
     t1 = time.perf_counter()
     try:
-        grasps = plan(cloud, spec, r_plan)
+        grasps = plan(cloud, spec, r_plan, obs)
     except GraspkitError as exc:
         grasps = Grasps.empty(f"planner error: {exc}")
     t_plan = time.perf_counter() - t1
     if not len(grasps):
-        return fail(R.T_NOT_FOUND, str(grasps.reason or "empty"), planner_s=t_plan)
+        return fail(R.T_NOT_FOUND, str(grasps.reason or "empty"), planner_s=t_plan, n_obstacles=n_obs)
     t_robot = 0.0
     if robot_filter is not None:
         t2 = time.perf_counter()
@@ -425,10 +493,13 @@ def run_attempt(
             if len(rejected) and "reject_reason" in rejected.meta:
                 vals, counts = np.unique(np.asarray(rejected.meta["reject_reason"]).astype(str), return_counts=True)
                 why = ", ".join(f"{v}: {c}" for v, c in zip(vals, counts))
-            return fail(R.T_NOT_REACHABLE, why, planner_s=t_plan, robot_s=t_robot, n_grasps=len(grasps))
-        best = kept.poses[0]
+            return fail(R.T_NOT_REACHABLE, why, planner_s=t_plan, robot_s=t_robot, n_grasps=len(grasps),
+                        n_obstacles=n_obs)
+        best, p_pred = kept.poses[0], _executed_p_success(kept)
+        if not np.isfinite(p_pred) and "source_index" in kept.meta:  # a filter that drops the planner's meta
+            p_pred = _executed_p_success(grasps.take([int(np.asarray(kept.meta["source_index"])[0])]))
     else:
-        best = grasps.poses[0]
+        best, p_pred = grasps.poses[0], _executed_p_success(grasps)
     t3 = time.perf_counter()
     executed = perturb_poses(best, imprecision, r_exec) if imprecision.enabled else best.copy()
     world = make_world(scene=scene, item_index=0, label_radius=params.label_radius)
@@ -438,7 +509,7 @@ def run_attempt(
     common = dict(item=item, attempt=attempt, nominal_success=nominal.success, n_points=n_points,
                   n_grasps=len(grasps), planner_s=t_plan, robot_s=t_robot, sim_s=t_sim,
                   pose=np.round(best, 6).tolist(), executed_pose=np.round(executed, 6).tolist(),
-                  metrics=_clean(done.metrics))
+                  metrics=_clean(done.metrics), p_success=p_pred, n_obstacles=n_obs)
     if done.success:
         return AttemptRecord(success=True, reason="", detail=done.detail, code=R.OK, **common)
     if nominal.success:  # only the perturbation made it fail
@@ -465,6 +536,7 @@ def isolated_trials(
     sensor_noise: Any = "default",
     leakage_px: int = 2,
     planner_params: Mapping[str, Any] | None = None,
+    obstacles: bool = False,
     progress: bool | None = None,
 ) -> TrialResults:
     """Run the thesis's isolated-object test for one strategy (planner + gripper).
@@ -500,6 +572,11 @@ def isolated_trials(
         Segmentation leakage (pixels of neighbouring points picked up at the mask border).
     planner_params : dict, optional
         Extra keyword arguments for the planner.
+    obstacles : bool
+        Pass the planner ``obstacles=``: the rest of the rendered frame (every observed point that
+        is not in the item's segment: the tote's walls and floor, any neighbours), an ``(M, 3)``
+        array in the segment's frame (:func:`frame_obstacles`).  A callable planner then receives
+        ``obstacles=`` too.  Recorded in ``config["obstacles"]``.
     progress : bool, optional
         Show a tqdm bar; default only when stderr is a terminal.
 
@@ -533,7 +610,7 @@ def isolated_trials(
         progress = sys.stderr.isatty()
     results = TrialResults(planner=pname, gripper=spec.name, attempts=int(attempts), seed=seed, config={
         "imprecision": asdict(noise), "outcome_params": asdict(params), "robot": robot is not None and robot is not False,
-        "leakage_px": leakage_px, "planner_params": dict(planner_params or {}),
+        "leakage_px": leakage_px, "planner_params": dict(planner_params or {}), "obstacles": bool(obstacles),
     })
     t0 = time.perf_counter()
     with tqdm(total=len(names) * attempts, disable=not progress, desc=results.label, unit="attempt") as bar:
@@ -541,7 +618,7 @@ def isolated_trials(
             for k in range(attempts):
                 rec = run_attempt(name, k, seed=seed, plan=plan, spec=spec, robot_filter=robot_filter,
                                   imprecision=noise, params=params, camera=camera, sensor_noise=sensor_noise,
-                                  leakage_px=leakage_px)
+                                  leakage_px=leakage_px, obstacles=bool(obstacles))
                 results.records.append(rec)
                 bar.update(1)
             log.debug("%s: %s %.0f%%", results.label, name, results.per_item()[name])

@@ -87,6 +87,9 @@ class ExperimentParams:
     stages : tuple of str
         What to measure: a subset of :data:`STAGES` (``oracle``, ``strategies``, ``comparison``,
         ``clutter``); with :func:`merge_results` one stage can be re-measured into a saved run.
+    obstacles : bool
+        The trials pass the planners ``obstacles=``, the rest of the rendered frame
+        (:func:`graspkit.evaluate.trials.frame_obstacles`).
 
     References
     ----------
@@ -109,6 +112,7 @@ class ExperimentParams:
     clutter_rounds: int = 10
     stow_runs: int = 2
     stages: tuple[str, ...] = STAGES
+    obstacles: bool = False
 
     def __post_init__(self) -> None:
         bad = [st for st in self.stages if st not in STAGES]
@@ -174,6 +178,7 @@ def load_experiments(path: str | Path) -> ExperimentResults:
     for key in ("items", "robot_planners", "compare_items"):
         if prm.get(key) is not None:
             prm[key] = tuple(prm[key])
+    prm.setdefault("obstacles", False)  # runs saved before the option existed gave the planners none
     known = set(ExperimentParams.__dataclass_fields__)
     res = ExperimentResults(params=ExperimentParams(**{k: v for k, v in prm.items() if k in known}))
     res.oracle = d.get("oracle", {})
@@ -319,7 +324,7 @@ def _run_strategy(planner: str, gripper: str, items: Sequence[tuple[str, Mapping
     for item, params in items:
         bar.set_postfix_str(f"{planner}+{gripper}: {item}")
         res = isolated_trials(fn, [item], gripper, p.attempts, rng=p.seed, robot=robot, noise=noise,
-                              planner_params=dict(params), progress=False)
+                              planner_params=dict(params), obstacles=p.obstacles, progress=False)
         res.planner = planner
         parts.append(res)
         bar.update(p.attempts)
