@@ -263,12 +263,15 @@ def plot_reliability(diagrams: Mapping[str, Reliability], path: str | Path, *, t
             width = np.diff(rel.edges)
             ax.bar(centres[ok], rel.observed[ok], width=width[ok] * 0.9, color="#1f77b4", alpha=0.35,
                    edgecolor="#1f77b4", label=f"{name}: observed per bin (ECE {rel.ece:.3f}, Brier {rel.brier:.3f})")
-            ax.plot(rel.mean_predicted[ok], rel.observed[ok], "o-", color="#1f77b4", lw=1.5)
+            lo, hi = _wilson(rel.observed[ok], rel.counts[ok])
+            ax.errorbar(rel.mean_predicted[ok], rel.observed[ok],
+                        yerr=[rel.observed[ok] - lo, hi - rel.observed[ok]], fmt="o-", color="#1f77b4", lw=1.5,
+                        capsize=3, label="mean prediction vs observed, 95% Wilson interval")
             axn.bar(centres, rel.counts, width=width * 0.9, color="#1f77b4", alpha=0.6)
             for c, n in zip(centres, rel.counts):
                 axn.text(c, n, str(int(n)), ha="center", va="bottom", fontsize=7)
         else:
-            ax.plot(rel.mean_predicted[ok], rel.observed[ok], ".-", lw=1, alpha=0.8,
+            ax.plot(rel.mean_predicted[ok], rel.observed[ok], ".-", lw=1, alpha=0.8, color=f"C{k}",
                     label=f"{name} (n {rel.n}, ECE {rel.ece:.3f})")
     ax.set_xlim(0, 1)
     ax.set_ylim(0, 1.02)
@@ -284,6 +287,15 @@ def plot_reliability(diagrams: Mapping[str, Reliability], path: str | Path, *, t
     fig.savefig(out, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return out
+
+
+def _wilson(freq: np.ndarray, n: np.ndarray, z: float = 1.96) -> tuple[np.ndarray, np.ndarray]:
+    """Wilson score interval of binomial frequencies ``freq`` over ``n`` trials (``n > 0``)."""
+    n = np.asarray(n, dtype=np.float64)
+    den = 1.0 + z * z / n
+    mid = (freq + z * z / (2 * n)) / den
+    half = z * np.sqrt(freq * (1 - freq) / n + z * z / (4 * n * n)) / den
+    return np.clip(mid - half, 0.0, 1.0), np.clip(mid + half, 0.0, 1.0)
 
 
 def _markdown(summary: Mapping[str, Any], command: str) -> str:

@@ -63,7 +63,9 @@ def _cmd_experiments(args: argparse.Namespace) -> int:
     s = summary(res)
     for lab, v in s["strategies"].items():
         ref = "" if v["thesis"] != v["thesis"] else f" (thesis {v['thesis']:.2f})"
-        print(f"{lab:<18} {v['items']:>2} items  average {v['all']:6.2f}%{ref}")
+        a = v["achievable"]
+        share = "" if not a["items"] else f"  share of the achievable {a['share']:5.1f}% ({a['items']} items)"
+        print(f"{lab:<18} {v['items']:>2} items  average {v['all']:6.2f}%{ref}{share}")
     c = s["combined"]
     print(f"combined scheme: {c['picked_pct']:.1f}% of attempts over {c['graspable_items']} graspable items "
           f"(first try {c['first_try_pct']:.1f}%)")

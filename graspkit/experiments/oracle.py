@@ -11,13 +11,23 @@ Thesis Table 4.1 (which gripper suits which item).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
 from ..errors import GraspkitError
 
-__all__ = ["oracle_item"]
+__all__ = ["oracle_item", "achievable_share", "ACHIEVABLE_DEFINITION"]
+
+#: How :func:`achievable_share` is defined, as the pages print it.
+ACHIEVABLE_DEFINITION = (
+    "Share of the achievable: over the items a strategy ran on that the Table 4.1 oracle can lift with the "
+    "strategy's gripper, the strategy's mean success divided by the oracle's mean success on the same items. "
+    "The oracle's success on an item is the fraction of its random resting poses in which some grasp of that "
+    "gripper lifts it (placements with a successful pose / placements; no robot imprecision), i.e. what a "
+    "planner that always found the best grasp would reach. Items the oracle cannot lift are left out of both "
+    "means (nothing is achievable there); the pages list how many. The share can exceed 100 %: the oracle "
+    "samples a few placements and candidate poses, and the trials' own scenes differ.")
 
 
 def _oracle_poses(seg: np.ndarray, scene: Any, world: Any, gripper: str, n: int, g: np.random.Generator) -> np.ndarray:
@@ -110,3 +120,33 @@ def oracle_item(item: str, gripper: str, *, placements: int = 6, candidates: int
     return {"liftable": ok_placements >= min_fraction * placements and ok_placements > 0,
             "placements": placements, "placements_ok": ok_placements, "poses": n_poses,
             "success_fraction": n_ok / n_poses if n_poses else 0.0, "main_failure": main, "reasons": reasons}
+
+
+def achievable_share(per_item: Mapping[str, float], oracle: Mapping[str, Mapping[str, Mapping[str, Any]]],
+                     gripper: str) -> dict[str, Any]:
+    """A strategy's success as a share of what the Table 4.1 oracle shows achievable (see
+    :data:`ACHIEVABLE_DEFINITION`).
+
+    Parameters
+    ----------
+    per_item : dict
+        The strategy's success % per item.
+    oracle : dict
+        ``{item: {gripper: oracle_item(...) result}}``.
+    gripper : str
+        The strategy's gripper (``"vacuum"``, ``"pincher"``).
+
+    Returns
+    -------
+    dict
+        ``share`` (%; NaN when no item is liftable or the oracle was not run), ``items`` (liftable
+        items counted), ``left_out`` (items without an oracle verdict or not liftable), ``success``
+        (% mean over the counted items) and ``oracle`` (% mean oracle success over them).
+    """
+    ok = [n for n in per_item if oracle.get(n, {}).get(gripper, {}).get("liftable")]
+    o = [100.0 * oracle[n][gripper]["placements_ok"] / max(int(oracle[n][gripper]["placements"]), 1) for n in ok]
+    s = [float(per_item[n]) for n in ok]
+    mean_o = float(np.mean(o)) if o else float("nan")
+    mean_s = float(np.mean(s)) if s else float("nan")
+    share = 100.0 * mean_s / mean_o if o and mean_o > 0 else float("nan")
+    return {"share": share, "items": len(ok), "left_out": len(per_item) - len(ok), "success": mean_s, "oracle": mean_o}

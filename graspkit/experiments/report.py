@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from . import tables as T
+from .oracle import ACHIEVABLE_DEFINITION, achievable_share
 from .runner import ExperimentResults
 
 __all__ = ["write_experiments", "summary", "agile_haf_stats", "planning_times"]
@@ -64,6 +65,7 @@ def agile_haf_stats(res: ExperimentResults) -> dict[str, dict[str, Any]]:
             "not_found": 100.0 * sum(r.reason == R.GRASP_NOT_FOUND for r in recs) / n,
             "not_reachable": 100.0 * sum(r.reason == R.NOT_REACHABLE for r in recs) / n,
             "per_item": tr.per_item(),
+            "achievable": achievable_share(tr.per_item(), res.oracle, "pincher"),
         }
     return out
 
@@ -78,6 +80,20 @@ def planning_times(res: ExperimentResults) -> dict[str, list[float]]:
             "AGILE": t("agile+pincher (comparison)")}
 
 
+def _share_line(a: dict[str, Any], gripper: str) -> str:
+    """One sentence: the share of the achievable and what it is made of."""
+    gripper = {"pincher": "Pincher"}.get(gripper, gripper)
+    if not a["items"]:
+        return f"Share of the achievable: n/a (no item the oracle can lift with the {gripper}, or no oracle run)."
+    return (f"Share of the achievable: **{a['share']:.1f}%** (mean success {a['success']:.1f}% over the {a['items']} "
+            f"items the oracle can lift with the {gripper}, whose oracle success is {a['oracle']:.1f}%; "
+            f"{a['left_out']} item(s) left out).")
+
+
+def _share_cell(a: dict[str, Any]) -> str:
+    return "" if not a["items"] else f"{a['share']:.1f} ({a['items']} items)"
+
+
 def _graspable(res: ExperimentResults) -> list[str]:
     return [n for n in res.combined if n not in res.table_notes]
 
@@ -90,7 +106,8 @@ def summary(res: ExperimentResults) -> dict[str, Any]:
     for key, tr in res.trials.items():
         lab = _LABELS.get(key, tr.label)
         _, avg = T.success_table(tr.per_item(), THESIS_SUCCESS.get(lab, {}), thesis_average=THESIS_AVERAGE.get(lab))
-        strat[lab] = dict(avg, items=len(tr.items), attempts=tr.attempts)
+        strat[lab] = dict(avg, items=len(tr.items), attempts=tr.attempts,
+                          achievable=achievable_share(tr.per_item(), res.oracle, tr.gripper))
     g = _graspable(res)
     comb = [res.combined[n]["combined"] for n in g]
     first = [res.combined[n]["first"] for n in g]
@@ -229,7 +246,8 @@ def write_experiments(res: ExperimentResults, out_dir: str | Path, *, figures: b
           f"(plane or cylinder). HAF (and AGILE) grasps go through Baxter's reachability filter "
           f"({', '.join(p.robot_planners)}); CNA's do not (its preassigned wrist rolls keep it reachable, "
           "section 5.3). Thesis numbers are Tables 4.3-4.5 (10 attempts on the real Baxter); the thesis did not "
-          "test every Table 4.7 item with its strategy, so a second average is given over the thesis's items.", ""]
+          "test every Table 4.7 item with its strategy, so a second average is given over the thesis's items.", "",
+          ACHIEVABLE_DEFINITION, ""]
     for key in ("cna+vacuum", "cna+pincher", "haf+pincher"):
         lab = _LABELS[key]
         tr = res.trials.get(key)
@@ -244,7 +262,8 @@ def write_experiments(res: ExperimentResults, out_dir: str | Path, *, figures: b
         text, avg = T.success_table(tr.per_item(), THESIS_SUCCESS.get(lab, {}), thesis_average=THESIS_AVERAGE.get(lab),
                                     main_failure={n: tr.main_failure(n) for n in tr.items}, priority=prio)
         counts = tr.reason_counts()
-        md += [text, "Failures: " + ", ".join(f"{k} {v}" for k, v in counts.items() if v) + ".", "",
+        md += [text, _share_line(s["strategies"][lab]["achievable"], tr.gripper), "",
+               "Failures: " + ", ".join(f"{k} {v}" for k, v in counts.items() if v) + ".", "",
                f"![success per item](trials/success_per_item_{lab.lower().replace(' ', '_')}.png)", ""]
     md += ["Figures 4.4-4.8 (items per strategy, success per strategy, failure-reason pies) and the per-attempt "
            "details are in [trials/results.md](trials/results.md).", ""]
@@ -273,10 +292,12 @@ def write_experiments(res: ExperimentResults, out_dir: str | Path, *, figures: b
     md = ["# AGILE vs HAF (thesis Table 1.2, measured)", "", head,
           "Both with the Pincher and Baxter's reachability filter, on the same items and scenes: Table 4.1's "
           "Pincher items plus HAF's Table 4.7 items. A grasp is tilted when its approach is more than 15 deg off "
-          "straight down. Planning time is the planner call alone.", "", T.agile_vs_haf_table(st), ""]
+          "straight down. Planning time is the planner call alone.", "", T.agile_vs_haf_table(st), "",
+          ACHIEVABLE_DEFINITION, ""]
     for pl, d in st.items():
         if d.get("available"):
-            md += [f"{pl} per item: " + ", ".join(f"{k} {v:.0f}%" for k, v in d["per_item"].items()), ""]
+            md += [f"{pl}: " + _share_line(d["achievable"], "Pincher"), "",
+                   f"{pl} per item: " + ", ".join(f"{k} {v:.0f}%" for k, v in d["per_item"].items()), ""]
     paths["agile_vs_haf"] = _write(out / "agile_vs_haf.md", "\n".join(md))
 
     # combined
@@ -335,8 +356,12 @@ def write_experiments(res: ExperimentResults, out_dir: str | Path, *, figures: b
     goals = _goals(res, s)
     strat_rows = []
     for lab, v in s["strategies"].items():
-        strat_rows.append([lab, v["items"], f"{v['all']:.2f}", f"{v['thesis_items']:.2f}",
+        strat_rows.append([lab, v["items"], f"{v['all']:.2f}", _share_cell(v["achievable"]), f"{v['thesis_items']:.2f}",
                            "" if not np.isfinite(v["thesis"]) else f"{v['thesis']:.2f}"])
+    for pl, d in st.items():
+        if d.get("available"):
+            strat_rows.append([f"{pl} with Pincher (AGILE vs HAF items)", d["items"], f"{d['success']:.2f}",
+                               _share_cell(d["achievable"]), "", ""])
     time_rows = [[k, len(v), f"{np.median(v):.3f}" if v else "", f"{np.max(v):.3f}" if v else "",
                   {"CNA (vacuum)": "up to 2", "CNA (Pincher)": "up to 2", "HAF": "up to 11", "AGILE": "up to 14"}[k]]
                  for k, v in times.items()]
@@ -365,7 +390,9 @@ def write_experiments(res: ExperimentResults, out_dir: str | Path, *, figures: b
         "## Goals (issue 9, item 6)", "", T.goals_table(goals), "",
         "## Headline numbers", "",
         T.markdown_table(["Strategy", "Items", "Average success % (sim, all items)",
-                          "Average % (sim, the thesis's items)", "Thesis average %"], strat_rows, "lrrrr"),
+                          "Share of the achievable % (oracle-liftable items)",
+                          "Average % (sim, the thesis's items)", "Thesis average %"], strat_rows, "lrrrrr"),
+        ACHIEVABLE_DEFINITION, "",
         f"Mean of the strategy averages: {s['overall_mean_of_strategies']:.1f}% (thesis: 64%, Figure 4.5).", "",
         "Table 4.1 oracle vs the thesis's marks: " + "; ".join(
             f"{g}: {a['agree']}/{a['items']} agree ({a['oracle_only']} oracle only, {a['thesis_only']} thesis only)"
