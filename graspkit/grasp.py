@@ -286,6 +286,36 @@ class Grasps:
         """One ROS-style ``Pose`` dict per grasp (position + ``orientation`` x, y, z, w)."""
         return [g.to_ros_pose() for g in self]
 
+    def to_pose_array(self, frame_id: str | None = None, stamp: Any = None) -> dict[str, Any]:
+        """A ``geometry_msgs/PoseArray``-shaped dict of the grasps, best first.
+
+        Parameters
+        ----------
+        frame_id : str, optional
+            ``header.frame_id``; defaults to ``info["frame_id"]`` (set when the cloud came from a
+            bag), else ``""``.
+        stamp : int nanoseconds or {"sec", "nanosec"} dict, optional
+            ``header.stamp``; defaults to ``info["stamp"]``, else zero.
+
+        Returns
+        -------
+        dict
+            ``{"header": {"frame_id": str, "stamp": {"sec": int, "nanosec": int}},
+            "poses": [{"position": {x, y, z}, "orientation": {x, y, z, w}}, ...]}``: metres and
+            unit quaternions in x, y, z, w order, each pose the ``tool2cloud`` transform.
+        """
+        if stamp is None:
+            stamp = self.info.get("stamp", 0)
+        if isinstance(stamp, Mapping):
+            sec, nanosec = int(stamp.get("sec", 0)), int(stamp.get("nanosec", 0))
+        elif isinstance(stamp, (int, np.integer)) and not isinstance(stamp, bool) and stamp >= 0:
+            sec, nanosec = divmod(int(stamp), 1_000_000_000)
+        else:
+            raise InvalidParameterError(f"stamp must be nanoseconds >= 0 or a {{'sec', 'nanosec'}} dict, got {stamp!r}")
+        frame = self.info.get("frame_id", "") if frame_id is None else frame_id
+        return {"header": {"frame_id": str(frame), "stamp": {"sec": sec, "nanosec": nanosec}},
+                "poses": self.to_ros_poses()}
+
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict (poses as position + ``quat_xyzw``, plus the full matrices)."""
         return {

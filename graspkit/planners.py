@@ -129,4 +129,6 @@ def plan_grasps(
     func = _resolve(method)
     spec = get_gripper(gripper if gripper is not None else DEFAULT_GRIPPER.get(method.lower(), "pincher"))
     cloud = as_cloud(points)
-    return func(cloud, gripper=spec, up=check_up(up), rng=as_rng(rng), **params)
+    grasps = func(cloud, gripper=spec, up=check_up(up), rng=as_rng(rng), **params)
+    grasps.info.update(getattr(cloud, "header", None) or {})  # a bag cloud's frame_id and stamp
+    return grasps

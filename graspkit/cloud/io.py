@@ -83,13 +83,20 @@ def _sniff(raw: bytes) -> str | None:
     return None
 
 
-def read_cloud(path: str | os.PathLike) -> Cloud:
-    """Read a point cloud from a PCD, PLY, ``.npy`` or ``.npz`` file.
+def read_cloud(path: str | os.PathLike, topic: str | None = None, index: int = 0) -> Cloud:
+    """Read a point cloud from a PCD, PLY, ``.npy`` or ``.npz`` file, or a ROS bag.
 
     Parameters
     ----------
     path : str or path-like
         The file.  Its suffix picks the format; an unknown suffix is resolved from the content.
+        ``.bag``, ``.db3``, ``.mcap`` and folders holding ``metadata.yaml`` are ROS bags, read
+        by :func:`graspkit.cloud._bag.read_bag_cloud` (a ``BagCloud`` with ``frame_id`` and
+        ``stamp_ns``; see docs/ros.md).
+    topic : str, optional
+        Bags only: the ``sensor_msgs/PointCloud2`` topic (None: the only one in the bag).
+    index : int
+        Bags only: which message of the topic, from 0.
 
     Returns
     -------
@@ -110,6 +117,10 @@ def read_cloud(path: str | os.PathLike) -> Cloud:
     Thesis section 3.1.
     """
     p = Path(path)
+    from . import _bag  # ROS bags (docs/ros.md): dispatched before the file formats
+
+    if _bag.is_bag(p):
+        return _bag.read_bag_cloud(p, topic, index)
     fname = p.name or str(p)
     suffix = p.suffix.lower()
     if suffix == ".npy":
