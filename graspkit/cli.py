@@ -29,6 +29,7 @@ _FEATURE_CLIS = (
     "graspkit.robot.cli",
     "graspkit.strategy.cli",
     "graspkit.experiments.cli",
+    "graspkit.viz.cli",  # ros: graspkit view
 )
 
 
@@ -69,7 +70,10 @@ def grasp_table(grasps: Any, top: int | None = None) -> str:
 
 def _cmd_info(args: argparse.Namespace) -> int:
     from .cloud.io import read_cloud
+    from .viz import cli as viz_cli  # ros: bags
 
+    if viz_cli.is_bag_path(args.file):  # ros: bags
+        return viz_cli.cmd_info_bag(args)  # ros: bags
     cloud = read_cloud(args.file)
     n_finite = int(cloud.finite_mask.sum())
     print(f"file:       {args.file}")
@@ -87,7 +91,10 @@ def _cmd_info(args: argparse.Namespace) -> int:
 def _cmd_plan(args: argparse.Namespace) -> int:
     from .cloud.io import read_cloud
     from .planners import plan_grasps
+    from .viz import cli as viz_cli  # ros: bags, --out, --bag-out, --export
 
+    if viz_cli.wants_plan(args) and not args.plot:  # ros: bags, --out, --bag-out, --export
+        return viz_cli.cmd_plan(args)  # ros: bags, --out, --bag-out, --export
     cloud = read_cloud(args.file)
     params = _parse_params(args.param)
     t0 = time.perf_counter()
@@ -190,6 +197,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print grasps as JSON")
     p.add_argument("--plot", default=None, metavar="PNG", help="write the planner's figure")
     p.add_argument("--param", action="append", metavar="NAME=VALUE", help="planner parameter")
+    importlib.import_module("graspkit.viz.cli").add_plan_arguments(p)  # ros: bag and output options
     p.set_defaults(func=_cmd_plan)
 
     p = sub.add_parser("demo", help="plan grasps on a bundled real cloud with every planner")

@@ -31,7 +31,7 @@ __all__ = ["gripper_mesh", "grasp_meshes", "score_colors", "cloud_colors", "expo
 EXPORT_SUFFIXES = (".glb", ".ply")
 
 #: Longest finger or shaft drawn (m): the Pincher's 35 cm fingers would hide the object.
-MAX_DRAWN_LENGTH_M = 0.08
+MAX_DRAWN_LENGTH_M = 0.05
 
 # Anchors of the viridis colour map (matplotlib's default), for a dependency-free colour scale.
 _VIRIDIS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]], float)
@@ -103,9 +103,9 @@ def gripper_mesh(gripper: str | GripperSpec, width: float | None = None) -> tupl
     spec = get_gripper(gripper)
     if spec.is_suction:
         r = max(spec.cup_radius, 1e-3)
-        lip = max(spec.cup_outer_diameter, 0.01)
+        lip = max(spec.cup_outer_diameter / 2, 0.005)
         shaft = min(max(spec.tool_length, lip), MAX_DRAWN_LENGTH_M)
-        return _join([_cylinder(r, -lip, 0.0), _cylinder(max(spec.cup_inner_diameter / 2, r / 3) * 0.6, -shaft - lip, -lip)])
+        return _join([_cylinder(r, -lip, 0.0), _cylinder(r * 0.3, -shaft - lip, -lip)])
     w = spec.max_opening if width is None or not np.isfinite(width) else float(np.clip(width, 0, spec.max_opening))
     t = max(spec.finger_thickness, 1e-3)
     d = max(spec.finger_depth, 1e-3)

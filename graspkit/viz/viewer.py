@@ -85,18 +85,22 @@ class GraspViewer:
         Clouds with more finite points are subsampled evenly to this many.
     rng : None, int or Generator
         Seed of the planners.
+    environment : str, optional
+        A viser HDRI environment map (``"warehouse"``, ``"studio"``...) for image-based lighting;
+        None (default) uses plain lights without shadows, which software WebGL (no GPU) draws
+        several times faster.
     """
 
     def __init__(self, cloud: PointsLike, grasps: Grasps | None = None, *, method: str = "cna",
                  gripper: str | None = None, up: Any = (0.0, 0.0, 1.0), top: int = 10,
-                 max_points: int = 500_000, rng: Any = 0) -> None:
+                 max_points: int = 500_000, rng: Any = 0, environment: str | None = None) -> None:
         if isinstance(top, bool) or int(top) < 1:
             raise InvalidParameterError(f"top must be >= 1 grasp, got {top!r}")
         if isinstance(max_points, bool) or int(max_points) < 1:
             raise InvalidParameterError(f"max_points must be >= 1, got {max_points!r}")
         self.cloud = as_cloud(cloud, name="cloud")
         self.method, self.gripper, self.up, self.rng = method, gripper, tuple(float(x) for x in up), rng
-        self.top, self.max_points = int(top), int(max_points)
+        self.top, self.max_points, self.environment = int(top), int(max_points), environment
         self.grasps = grasps if grasps is not None else self._plan(method, gripper)
         self.server: Any = None
         self._handles: list[Any] = []
@@ -116,6 +120,8 @@ class GraspViewer:
             raise GraspkitError("the viewer needs viser: pip install 'graspkit[viz]'") from None
         self.server = viser.ViserServer(host=host, port=int(port), verbose=False)
         self.server.scene.set_up_direction(np.asarray(self.up))
+        self.server.scene.configure_environment_map(self.environment)
+        self.server.scene.configure_default_lights(True, cast_shadow=self.environment is not None)
         self._add_cloud()
         self._add_gui()
         self._draw_grasps()
@@ -197,7 +203,8 @@ class GraspViewer:
                 v, f = gripper_mesh(g.gripper or "pincher", None if not np.isfinite(width) else width)
                 h = self.server.scene.add_mesh_simple(
                     f"/grasps/{i:03d}", v.astype(np.float32), f.astype(np.uint32), color=tuple(int(x) for x in colours[i]),
-                    wxyz=quat_wxyz_from_matrix(pose[:3, :3]), position=pose[:3, 3], visible=i < self.slider.value)
+                    wxyz=quat_wxyz_from_matrix(pose[:3, :3]), position=pose[:3, 3], visible=i < self.slider.value,
+                    cast_shadow=self.environment is not None, receive_shadow=False)
                 h.on_click(lambda _e, i=i: self._select(i))
                 self._handles.append(h)
 
