@@ -151,7 +151,7 @@ class GraspViewer:
         up = np.asarray(self.up) / np.linalg.norm(self.up)
         side = np.cross(up, [1.0, 0.0, 0.0])
         side = side if np.linalg.norm(side) > 1e-6 else np.cross(up, [0.0, 1.0, 0.0])
-        eye = centre + up * 1.1 * extent + side / np.linalg.norm(side) * 0.8 * extent
+        eye = centre + up * 1.5 * extent + side / np.linalg.norm(side) * 1.3 * extent  # cloud and grippers in view
         cam = self.server.initial_camera
         cam.position, cam.look_at, cam.up = tuple(eye), tuple(centre), tuple(up)
 
