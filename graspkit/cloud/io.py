@@ -121,6 +121,8 @@ def read_cloud(path: str | os.PathLike, topic: str | None = None, index: int = 0
 
     if _bag.is_bag(p):
         return _bag.read_bag_cloud(p, topic, index)
+    if topic is not None or index != 0:
+        raise InvalidParameterError(f"topic= and index= apply to ROS bags; {p.name or p} is not one")
     fname = p.name or str(p)
     suffix = p.suffix.lower()
     if suffix == ".npy":

@@ -184,3 +184,20 @@ def test_not_a_bag_and_missing_bag(tmp_path):
         graspkit.read_cloud(tmp_path / "missing.mcap")
     with pytest.raises(InvalidParameterError, match="exists already"):
         write_bag(junk, [])
+
+
+def test_topic_and_index_are_for_bags_only(real_data):
+    with pytest.raises(InvalidParameterError, match=r"topic= and index= apply to ROS bags; pcd2\.pcd is not one"):
+        graspkit.read_cloud(real_data / "clouds/haf/pcd2.pcd", topic="/points")
+
+
+@pytest.mark.parametrize("big_endian", [False, True])
+def test_float32_packed_rgb_keeps_the_colours(pcd, tmp_path, big_endian):
+    ref = pcd["test0"]
+    rgb_only = graspkit.cloud.Cloud(ref.points, {"rgb": ref.fields["rgb"]}, ref.width, ref.height)
+    fields, _, _ = pointcloud2_layout(rgb_only)
+    assert ("rgb", 12, 7, 1) in fields  # one FLOAT32 rgb, as PCL writes it
+    path = write_bag(tmp_path / "rgb.bag", [("/points", T0, rgb_only)], big_endian=big_endian)
+    back = graspkit.read_cloud(path)
+    _same(back, rgb_only)
+    assert back.fields["rgb"].max() > 200  # real colours, not zeros

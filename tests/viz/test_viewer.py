@@ -137,3 +137,18 @@ def test_details_show_pose_score_reasons_and_ros_pose():
     g = graspkit.Grasps.from_poses(np.eye(4)[None], scores=[0.5]).with_meta(reject_reason=np.array(["tilt"]))
     text = grasp_details(g, 0)
     assert "score: 0.5000" in text and "reject_reason: tilt" in text and '"w": 1.0' in text
+
+
+def test_a_missing_chromium_fails_with_the_install_line(monkeypatch, tmp_path):
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    with pytest.raises(pytest.fail.Exception, match=r"apt-get install -y chromium"):
+        _Chromium(str(tmp_path))
+
+
+def test_colour_bar_uses_p_success_when_present():
+    from graspkit.viz.viewer import colour_values
+
+    g = graspkit.Grasps.from_poses(np.tile(np.eye(4), (2, 1, 1)), scores=[2.0, 1.0])
+    assert colour_values(g)[0] == "score"
+    label, values = colour_values(g.with_meta(p_success=np.array([0.9, 0.4])))
+    assert label == "p_success" and values.tolist() == [0.9, 0.4]
