@@ -227,7 +227,7 @@ def _deserialize(store: Any, raw: bytes, ros1: bool, name: str, topic: str) -> A
         raise CloudFormatError(f"{name}: a message on {topic} is not a valid PointCloud2 ({type(exc).__name__}: {exc})") from None
 
 
-def iter_bag_clouds(path: str | os.PathLike, topic: str | None = None) -> Iterator[BagCloud]:
+def iter_bag_clouds(path: str | os.PathLike, topic: str | None = None, *, only: int | None = None) -> Iterator[BagCloud]:
     """Every PointCloud2 message of one topic, decoded, in recording order.
 
     Parameters
@@ -236,6 +236,8 @@ def iter_bag_clouds(path: str | os.PathLike, topic: str | None = None) -> Iterat
         The bag (see :func:`bag_topics`).
     topic : str, optional
         The cloud topic; None picks the only PointCloud2 topic.
+    only : int, optional
+        Decode only the message of this index (the others are skipped undecoded).
 
     Yields
     ------
@@ -253,8 +255,12 @@ def iter_bag_clouds(path: str | os.PathLike, topic: str | None = None) -> Iterat
         store = _typestore(ros1)
         try:
             for i, (_, log_ns, raw) in enumerate(reader.messages(connections=topics[chosen])):
+                if only is not None and i != only:
+                    continue
                 msg = _deserialize(store, raw, ros1, name, chosen)
                 yield _to_cloud(msg, name, chosen, i, int(log_ns))
+                if only is not None:
+                    return
         except CloudFormatError:
             raise
         except Exception as exc:  # a chunk cut short, a bad index...
@@ -287,24 +293,21 @@ def read_bag_cloud(path: str | os.PathLike, topic: str | None = None, index: int
     """
     if isinstance(index, bool) or not isinstance(index, (int, np.integer)):
         raise InvalidParameterError(f"index must be an integer message number, got {index!r}")
-    index = int(index)
+    index = asked = int(index)
     count = None
     if index < 0:
         rows = {r["topic"]: r["count"] for r in bag_topics(path)}
         count = rows.get(topic, None) if topic is not None else (next(iter(rows.values())) if len(rows) == 1 else None)
         if count is not None:
             index += count
-    seen = 0
-    if index >= 0:
-        for cloud in iter_bag_clouds(path, topic):
-            if cloud.index == index:
-                return cloud
-            seen = cloud.index + 1
-    else:
-        for _ in iter_bag_clouds(path, topic):  # raises the topic error if there is one
-            seen += 1
-    total = count if count is not None else seen
-    raise InvalidParameterError(f"index {index} is out of range: the topic has {total} message(s) (valid 0..{total - 1})")
+    for cloud in iter_bag_clouds(path, topic, only=max(index, 0)):  # raises the topic errors
+        if index >= 0:
+            return cloud
+    if count is None:
+        rows = {r["topic"]: r["count"] for r in bag_topics(path)}
+        count = rows[topic] if topic is not None else next(iter(rows.values()))
+    total = count
+    raise InvalidParameterError(f"index {asked} is out of range: the topic has {total} message(s) (valid {-total}..{total - 1})")
 
 
 # ---------------------------------------------------------------------------------------------

@@ -106,7 +106,7 @@ def test_topics_counts_and_frames(pcd, tmp_path):
         graspkit.read_cloud(path)
     assert [c.index for c in iter_bag_clouds(path, "/a/points")] == [0, 1, 2]
     assert read_bag_cloud(path, "/a/points", -1).stamp_ns == T0 + 2
-    with pytest.raises(InvalidParameterError, match=r"index 3 is out of range.*3 message"):
+    with pytest.raises(InvalidParameterError, match=r"index 3 is out of range.*3 message.*valid -3..2"):
         graspkit.read_cloud(path, topic="/a/points", index=3)
     with pytest.raises(CloudFormatError, match=r"no PointCloud2 topic '/c'.*'/a/points'"):
         graspkit.read_cloud(path, topic="/c")
@@ -201,3 +201,10 @@ def test_float32_packed_rgb_keeps_the_colours(pcd, tmp_path, big_endian):
     back = graspkit.read_cloud(path)
     _same(back, rgb_only)
     assert back.fields["rgb"].max() > 200  # real colours, not zeros
+
+
+def test_negative_index_out_of_range_names_the_asked_index(pcd, tmp_path):
+    path = write_bag(tmp_path / "n.mcap", [("/points", T0 + i, pcd["pcd2"]) for i in range(2)])
+    assert graspkit.read_cloud(path, index=-2).stamp_ns == T0
+    with pytest.raises(InvalidParameterError, match=r"index -5 is out of range: the topic has 2 message\(s\) \(valid -2..1\)"):
+        graspkit.read_cloud(path, index=-5)
