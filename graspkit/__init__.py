@@ -47,6 +47,8 @@ _LAZY = {
 
 
 def __getattr__(name: str) -> Any:
+    if name == "data":  # the bundled-data package (graspkit.data.sample), loaded on first use
+        return importlib.import_module(".data", __name__)
     if name in _LAZY:
         return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'graspkit' has no attribute {name!r}")

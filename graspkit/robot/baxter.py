@@ -23,6 +23,7 @@ Thesis section 3.2.1 (Tables 3.1, 3.2), 3.2.2 (Figure 3.11, Table 3.3).
 from __future__ import annotations
 
 import functools
+import importlib
 import importlib.metadata
 import os
 from dataclasses import dataclass, field
@@ -51,7 +52,38 @@ __all__ = [
     "baxter_description_paths",
     "check_arm",
     "write_urdf",
+    "ROBOT_EXTRA",
+    "require_robot_extra",
 ]
+
+#: The install command for the optional robot dependencies (Pinocchio, example-robot-data, yourdfpy).
+ROBOT_EXTRA = 'pip install "graspkit[robot]"'
+
+
+def require_robot_extra(module: str) -> Any:
+    """Import one module of the ``robot`` extra, or say how to install it.
+
+    Parameters
+    ----------
+    module : str
+        ``"pinocchio"``, ``"example_robot_data"`` or ``"yourdfpy"``.
+
+    Returns
+    -------
+    module
+        The imported module.
+
+    Raises
+    ------
+    MissingDependencyError
+        When the module cannot be imported; the message names the command to run.
+    """
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:
+        raise MissingDependencyError(
+            f"graspkit.robot needs {module!r}, which is not installed: run {ROBOT_EXTRA}"
+        ) from exc
 
 ARMS = ("left", "right")
 
@@ -258,8 +290,8 @@ def baxter_description_paths() -> tuple[Path, Path, Path]:
         if urdf.is_file() and srdf.is_file():
             return urdf, srdf, urdf.parents[4]
     raise MissingDependencyError(
-        "Baxter's URDF was not found: install example-robot-data>=4.1 (pip install example-robot-data), "
-        "which ships robots/baxter_description"
+        "Baxter's URDF was not found: example-robot-data>=4.1, which ships robots/baxter_description, "
+        f"is not installed: run {ROBOT_EXTRA}"
     )
 
 
@@ -415,10 +447,7 @@ def _tool_geometry(pin: Any, arm: str, mount: ToolMount, parent_joint: int, pare
 
 @functools.lru_cache(maxsize=16)
 def _load_arm_cached(arm: str, mount: ToolMount, other_arm_q: tuple[float, ...]) -> BaxterArm:
-    try:
-        import pinocchio as pin
-    except ImportError as exc:  # pragma: no cover - pin is a runtime dependency
-        raise MissingDependencyError("graspkit.robot needs Pinocchio: pip install pin") from exc
+    pin = require_robot_extra("pinocchio")
 
     urdf, srdf, package_dir = baxter_description_paths()
     full = pin.buildModelFromUrdf(str(urdf))

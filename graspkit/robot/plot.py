@@ -106,9 +106,10 @@ def plot_reach_by_roll(results: Sequence[StudyResult], path: str | Path) -> Path
 def _robot_hulls(arm: str, q: np.ndarray, skip_prefixes: tuple[str, ...]) -> list[np.ndarray]:
     """Convex hulls (world triangles) of the URDF's visual meshes at the arm configuration ``q``."""
     import trimesh
-    import yourdfpy
 
-    from .baxter import JOINT_SUFFIXES, TUCK_Q, baxter_description_paths
+    from .baxter import JOINT_SUFFIXES, TUCK_Q, baxter_description_paths, require_robot_extra
+
+    yourdfpy = require_robot_extra("yourdfpy")
 
     urdf, _, pkg = baxter_description_paths()
 
