@@ -26,8 +26,6 @@ from typing import Any
 
 import numpy as np
 from scipy import ndimage
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from ..cloud import filters, sac
@@ -244,6 +242,9 @@ def _largest_component(points: np.ndarray, idx: np.ndarray, tol: float) -> np.nd
         lab, _ = ndimage.label(occ, structure=np.ones((3, 3, 3), dtype=bool))
         labels = lab[ijk[:, 0], ijk[:, 1], ijk[:, 2]]
     else:
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
         m = len(idx)
         dist, nb = cKDTree(sub).query(sub, k=min(8, m), distance_upper_bound=tol)
         ok = np.isfinite(dist)
