@@ -20,6 +20,7 @@ __all__ = [
     "ModelFileError",
     "GraspkitWarning",
     "UnitsWarning",
+    "FrameWarning",
 ]
 
 
@@ -73,3 +74,7 @@ class GraspkitWarning(UserWarning):
 
 class UnitsWarning(GraspkitWarning):
     """Coordinates that look like millimetres where metres are expected."""
+
+
+class FrameWarning(GraspkitWarning):
+    """A cloud whose frame looks different from the one assumed (e.g. camera-framed with ``up = z``)."""

@@ -93,13 +93,18 @@ def check_up(up: Any) -> np.ndarray:
     return u / np.linalg.norm(u)
 
 
+#: The default ``up`` (robot or world frame, z up); compared by identity, so that an explicit
+#: ``(0, 0, 1)`` is told apart from the default.
+_DEFAULT_UP = (0.0, 0.0, 1.0)
+
+
 def plan_grasps(
     points: PointsLike,
     method: str = "cna",
     gripper: str | GripperSpec | None = None,
     *,
     rng: None | int | np.random.Generator = None,
-    up: Any = (0.0, 0.0, 1.0),
+    up: Any = _DEFAULT_UP,
     **params: Any,
 ) -> Grasps:
     """Plan ranked grasps on a point cloud.
@@ -114,8 +119,12 @@ def plan_grasps(
         ``"vacuum"`` or ``"pincher"`` (or a custom spec).  Defaults per method.
     rng : None, int or numpy Generator
         Seed for stochastic stages; the same seed gives the same grasps.
-    up : (3,) float
-        Direction against gravity in the cloud's frame.
+    up : (3,) float or "auto"
+        Direction against gravity in the cloud's frame; default ``(0, 0, 1)`` (robot or world
+        frame, z up).  ``"auto"`` takes it from the cloud's support plane
+        (:func:`graspkit.cloud.gravity.estimate_up`).  ``info["up"]`` and ``info["up_source"]``
+        (``"default"``, ``"given"`` or ``"auto"``) record what was used.  With the default on a
+        cloud that looks camera-framed, a :class:`~graspkit.errors.FrameWarning` names the fix.
     **params
         Planner parameters (see each planner's parameter dataclass).
 
@@ -129,4 +138,9 @@ def plan_grasps(
     func = _resolve(method)
     spec = get_gripper(gripper if gripper is not None else DEFAULT_GRIPPER.get(method.lower(), "pincher"))
     cloud = as_cloud(points)
-    return func(cloud, gripper=spec, up=check_up(up), rng=as_rng(rng), **params)
+    from .cloud.gravity import resolve_up
+
+    up_vec, up_info = resolve_up(cloud, up, check_up, is_default=up is _DEFAULT_UP)
+    grasps = func(cloud, gripper=spec, up=up_vec, rng=as_rng(rng), **params)
+    grasps.info.update(up_info)
+    return grasps
