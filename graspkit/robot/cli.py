@@ -1,7 +1,7 @@
 """``graspkit robot ...`` subcommands: the reachability study, and a reach check of a grasps file.
 
     graspkit robot reach-study --out docs/robot/
-    graspkit robot check grasps.json --arm left --cloud2base pose.json
+    graspkit robot check grasps.json --arm left [--cloud2base pose.json]   # default: the tote pose
     graspkit robot write-urdf baxter_tools.urdf --mount thesis
 """
 
@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import GraspkitError
+from .workcell import CLOUD2BASE_HELP
 
 __all__ = ["register"]
 
@@ -50,9 +51,14 @@ def _cmd_reach_study(args: argparse.Namespace) -> int:
     return 0
 
 
-def _load_pose(text: str | None) -> Any:
+def load_cloud2base(text: str | None) -> np.ndarray:
+    """The ``--cloud2base`` option: JSON text or file, ``"identity"``, or the work cell's tote pose."""
     if text is None:
-        return None
+        from .workcell import default_cloud2base
+
+        return default_cloud2base()
+    if text.strip().lower() == "identity":
+        return np.eye(4)
     p = Path(text)
     data = json.loads(p.read_text()) if p.is_file() else json.loads(text)
     arr = np.asarray(data.get("pose", data) if isinstance(data, dict) else data, dtype=np.float64)
@@ -67,7 +73,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     from .roll import compensate_roll
 
     grasps = Grasps.from_json(Path(args.file).read_text())
-    c2b = _load_pose(args.cloud2base)
+    c2b = load_cloud2base(args.cloud2base)
     if args.compensate != "none":
         grasps = compensate_roll(grasps, args.arm, cloud2base=c2b, mount=args.mount, method=args.compensate)
     t0 = time.perf_counter()
@@ -112,7 +118,7 @@ def register(subparsers: Any) -> None:
     c.add_argument("file")
     c.add_argument("--arm", default="left", choices=["left", "right"])
     c.add_argument("--mount", default="thesis", choices=["thesis", "stock"])
-    c.add_argument("--cloud2base", default=None, help="4x4 pose as JSON text or a JSON file")
+    c.add_argument("--cloud2base", default=None, help=CLOUD2BASE_HELP)
     c.add_argument("--compensate", default="general", choices=["none", "general", "thesis"])
     c.add_argument("--json", default=None, metavar="OUT", help="write the reachable grasps here")
     c.set_defaults(func=_cmd_check)

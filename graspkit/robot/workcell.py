@@ -23,7 +23,13 @@ import numpy as np
 from ..errors import ModelFileError
 from ..transforms import pose_from_rt, rot_x, rot_y, rot_z
 
-__all__ = ["Workcell", "load_workcell", "pose_from_xyz_rpy"]
+__all__ = ["Workcell", "load_workcell", "pose_from_xyz_rpy", "default_cloud2base", "CLOUD2BASE_HELP"]
+
+#: What the command line says about its default ``cloud2base`` (``graspkit robot check``, ``graspkit pick``).
+CLOUD2BASE_HELP = ("cloud frame in Baxter's base frame: a 4x4 pose as JSON text or a JSON file, or 'identity'; "
+                   "default: the tote pose of the ARC'17 work cell, graspkit/data/workcell_arc2017.json "
+                   "(tote floor centre at x = 0.72 m, z = -0.33 m, z up), the frame of clouds rendered by "
+                   "graspkit.scene")
 
 
 def pose_from_xyz_rpy(xyz: Any, rpy: Any) -> np.ndarray:
@@ -101,3 +107,15 @@ def load_workcell(path: str | Path | None = None) -> Workcell:
         raise ModelFileError(f"work-cell file not found: {path}") from exc
     except (KeyError, TypeError, ValueError) as exc:
         raise ModelFileError(f"not a work-cell file ({path or 'bundled default'}): {exc}") from None
+
+
+def default_cloud2base() -> np.ndarray:
+    """The default pose of a cloud's frame in Baxter's base frame: the work cell's tote pose.
+
+    Returns
+    -------
+    (4, 4) float
+        ``load_workcell().tote2base`` of the bundled ``graspkit/data/workcell_arc2017.json``; the
+        frame of clouds rendered by :mod:`graspkit.scene` (tote floor centre, z up).
+    """
+    return load_workcell().tote2base

@@ -12,6 +12,8 @@ import json
 import time
 from typing import Any
 
+from ..robot.workcell import CLOUD2BASE_HELP
+
 __all__ = ["register"]
 
 
@@ -51,7 +53,12 @@ def _cmd_pick(args: argparse.Namespace) -> int:
             selector = LearnedSelector.load(up=args.up)
         except ModelFileError as exc:
             print(f"no learned selector ({exc}); using the default order")
-    picker = Picker(selector=selector, up=args.up, rng=args.seed)
+    reachability = None
+    if args.reachable:
+        from ..robot.cli import load_cloud2base
+
+        reachability = Picker.baxter_reachability(load_cloud2base(args.cloud2base))
+    picker = Picker(selector=selector, up=args.up, rng=args.seed, reachability=reachability)
     plan = picker.plan(cloud, item=args.item)
     if args.json:
         doc = {"strategy": plan.strategy.to_dict() if plan.strategy else None,
@@ -90,5 +97,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--up", type=float, nargs=3, default=(0.0, 0.0, 1.0), metavar=("X", "Y", "Z"))
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--top", type=int, default=5)
+    p.add_argument("--reachable", action="store_true",
+                   help="keep only grasps Baxter reaches (needs the robot extra), at --cloud2base")
+    p.add_argument("--cloud2base", default=None, help=CLOUD2BASE_HELP)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_pick)
