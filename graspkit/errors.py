@@ -6,6 +6,11 @@ already catch ``ValueError`` keep working.  Messages name the bad value and what
 
 from __future__ import annotations
 
+import contextlib
+import warnings
+from contextvars import ContextVar
+from typing import Iterator
+
 __all__ = [
     "GraspkitError",
     "InvalidCloudError",
@@ -21,6 +26,8 @@ __all__ = [
     "GraspkitWarning",
     "UnitsWarning",
     "FrameWarning",
+    "warn_once",
+    "warnings_once_per_call",
 ]
 
 
@@ -78,3 +85,40 @@ class UnitsWarning(GraspkitWarning):
 
 class FrameWarning(GraspkitWarning):
     """A cloud whose frame looks different from the one assumed (e.g. camera-framed with ``up = z``)."""
+
+
+# Warning categories already issued in the current call (None outside a call).  A context
+# variable, so that concurrent calls in other threads keep their own record.
+_ISSUED: ContextVar[set[type[Warning]] | None] = ContextVar("graspkit_issued_warnings", default=None)
+
+
+@contextlib.contextmanager
+def warnings_once_per_call() -> Iterator[None]:
+    """Within the block, :func:`warn_once` issues each warning category at most once.
+
+    Nested blocks share the outermost record (one public call = one record).
+    """
+    token = _ISSUED.set(set()) if _ISSUED.get() is None else None
+    try:
+        yield
+    finally:
+        if token is not None:
+            _ISSUED.reset(token)
+
+
+def warn_once(message: str, category: type[Warning], stacklevel: int = 1) -> None:
+    """:func:`warnings.warn`, but at most once per category inside :func:`warnings_once_per_call`.
+
+    Parameters
+    ----------
+    message : str
+    category : Warning subclass
+    stacklevel : int
+        As for :func:`warnings.warn`, counted from the caller of this function.
+    """
+    issued = _ISSUED.get()
+    if issued is not None:
+        if category in issued:
+            return
+        issued.add(category)
+    warnings.warn(message, category, stacklevel=stacklevel + 1)

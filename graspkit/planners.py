@@ -13,7 +13,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .cloud.types import PointsLike, as_cloud
-from .errors import InvalidParameterError, UnknownMethodError
+from .errors import InvalidParameterError, UnknownMethodError, warnings_once_per_call
 from .grasp import Grasps
 from .grippers import GripperSpec, get_gripper
 
@@ -137,10 +137,11 @@ def plan_grasps(
         raise UnknownMethodError(f"method must be a string, got {type(method).__name__}")
     func = _resolve(method)
     spec = get_gripper(gripper if gripper is not None else DEFAULT_GRIPPER.get(method.lower(), "pincher"))
-    cloud = as_cloud(points)
     from .cloud.gravity import resolve_up
 
-    up_vec, up_info = resolve_up(cloud, up, check_up, is_default=up is _DEFAULT_UP)
-    grasps = func(cloud, gripper=spec, up=up_vec, rng=as_rng(rng), **params)
+    with warnings_once_per_call():  # each warning category at most once per call
+        cloud = as_cloud(points)
+        up_vec, up_info = resolve_up(cloud, up, check_up, is_default=up is _DEFAULT_UP)
+        grasps = func(cloud, gripper=spec, up=up_vec, rng=as_rng(rng), **params)
     grasps.info.update(up_info)
     return grasps

@@ -17,13 +17,12 @@ must rest on the plane and the sensor must look at it from at least 20 cm away.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from ..errors import EmptyCloudError, FrameWarning
+from ..errors import EmptyCloudError, FrameWarning, warn_once
 from .types import Cloud, PointsLike, as_cloud
 
 __all__ = ["SupportPlane", "support_plane", "estimate_up", "resolve_up", "TILT_WARN_DEG"]
@@ -214,7 +213,7 @@ def resolve_up(cloud: Cloud, up: Any, check_up: Any, *, is_default: bool) -> tup
         vec, source = check_up(up), "default"
         plane = support_plane(cloud) if _in_front_of_sensor(cloud) else None
         if plane is not None and plane.camera_framed:
-            warnings.warn(
+            warn_once(
                 f"the cloud rests on a plane tilted {plane.tilt_deg:.0f} deg from the default up (0, 0, 1): "
                 "it looks camera-framed. Pass up='auto' to take up from that plane "
                 f"({', '.join(f'{v:+.2f}' for v in plane.up)}), or pass the true up=(x, y, z)",

@@ -7,13 +7,12 @@ Thesis section 3.1 (input clouds of the vision pipeline); DESIGN.md "Arrays".
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np
 
-from ..errors import EmptyCloudError, InvalidCloudError, UnitsWarning
+from ..errors import EmptyCloudError, InvalidCloudError, UnitsWarning, warn_once
 
 __all__ = ["Cloud", "as_points", "as_cloud", "PointsLike", "MM_WARN_THRESHOLD_M"]
 
@@ -193,7 +192,7 @@ def as_points(
         what = "no finite points" if len(arr) == 0 else f"only {len(arr)} finite point(s)"
         raise EmptyCloudError(f"{name} has {what}; at least {min_points} needed")
     if warn_units and len(arr) and np.abs(arr).max() > MM_WARN_THRESHOLD_M:
-        warnings.warn(
+        warn_once(
             f"{name} has coordinates up to {np.abs(arr).max():.0f}: graspkit works in metres, "
             "these look like millimetres (divide by 1000)",
             UnitsWarning,
