@@ -10,7 +10,6 @@ import graspkit
 from graspkit.cna import ToteGeometry, plot
 
 HERE = Path(__file__).resolve().parent
-DATA = HERE.parents[1] / ".." / "shared" / "data"
 
 
 def lying_can(n: int = 20000, r: float = 0.0385, length: float = 0.25, seed: int = 2) -> np.ndarray:
@@ -35,7 +34,7 @@ def book_against_wall(n: int = 8000, seed: int = 4) -> np.ndarray:
 
 
 def main() -> None:
-    plot(graspkit.read_cloud(DATA / "clouds" / "haf" / "pcd2.pcd"), HERE / "cna_pcd2.png", rng=0)
+    plot(graspkit.read_cloud(graspkit.data.sample("pcd2")), HERE / "cna_pcd2.png", rng=0)
     plot(lying_can(), HERE / "cna_lying_can.png", rng=0)
     plot(book_against_wall(), HERE / "cna_stow_wall.png", mode="stow",
          tote=ToteGeometry(size=(0.6, 0.39, 0.33)), rng=0, view=(12, 5))

@@ -78,9 +78,10 @@ def plot(
     extent = float(np.ptp(raw, axis=0).max()) or 0.05
     arrow = 0.12 * extent
 
-    fig = plt.figure(figsize=(12, 5.6))
+    fig = plt.figure(figsize=(12, 6.4))
     ax0 = fig.add_subplot(1, 2, 1, projection="3d")
     ax1 = fig.add_subplot(1, 2, 2, projection="3d")
+    ax1.computed_zorder = False  # draw in call order: the normals and grasp frames over the points
     step = max(1, len(raw) // 6000)
     shown = raw[::step]
     z_up = shown @ (np.asarray(up, float) / np.linalg.norm(up))
@@ -104,20 +105,26 @@ def plot(
     if tote is not None:
         _walls(ax1, tote, np.asarray(up, float) / np.linalg.norm(up), raw)
     g = res.grasps
+    frame = 2.5 * arrow  # grasp frames: large enough to read the approach and the roll
     for i in range(min(top, len(g))):
         pose = g.poses[i]
         o = pose[:3, 3]
-        for j, col in enumerate(("r", "g", "b")):
-            axis = pose[:3, j] * (arrow * (1.6 if j == 2 else 1.0))
+        for j, (col, name) in enumerate((("r", "x (closing)"), ("g", "y"), ("b", "z (approach)"))):
+            axis = pose[:3, j] * (frame * (1.6 if j == 2 else 1.0))
             start = o - axis if j == 2 else o  # tool z drawn arriving at the contact
-            ax1.plot(*np.stack([start, start + axis]).T, color=col, lw=2.5 if i == 0 else 1.2)
+            label = f"best grasp: tool {name}" if i == 0 else None
+            ax1.plot(*np.stack([start, start + axis]).T, color=col, lw=4.0 if i == 0 else 2.0, label=label)
+            if j == 2:
+                ax1.quiver(*(start + 0.7 * axis), *(0.3 * axis), color=col, lw=4.0 if i == 0 else 2.0,
+                           arrow_length_ratio=0.6)
     if res.centroid is not None:  # last, so it is not hidden under the points
         ax1.scatter(*res.centroid, c="#00c000", s=140, marker="o", edgecolors="k", depthshade=False,
                     label="shape centroid")
     title = f"CNA {res.params.mode} / {g.gripper}: "
     title += f"{len(g)} grasps" if len(g) else f"no grasp ({g.reason})"
-    ax1.set_title(title, fontsize=9)
-    ax1.legend(loc="upper left", fontsize=7)
+    ax1.set_title(title, fontsize=10)
+    if len(g) > 1:
+        ax1.plot([], [], color="0.4", lw=2.0, label=f"next {min(top, len(g)) - 1} grasps (thinner)")
     for ax in (ax0, ax1):
         _equal_axes(ax, raw)
         if view is not None:
@@ -125,7 +132,10 @@ def plot(
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.set_zlabel("z (m)")
-    fig.tight_layout()
+    # The legend goes below the axes, never over the data.
+    handles, labels = ax1.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.1, 1, 0.94))  # room for the titles (3-D axes clip them otherwise)
     if path is not None:
         fig.savefig(str(path), dpi=120)
     plt.close(fig)
