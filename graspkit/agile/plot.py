@@ -1,8 +1,8 @@
 """AGILE figure in the spirit of thesis Figure 4.3c: the cloud with the ranked hands.
 
-Left: a 3D view of the cloud (grey) with the best single hands drawn as two-finger outlines
-(blue) and the handle representatives (thick, one colour per handle), the best grasp's frame
-(x red, y green, z blue).  Right: the best hand's grasp image (occupancy and the friction-cone
+Left: a 3D view of the cloud (grey) with the best 20 hands drawn as two-finger outlines coloured
+by score (colour bar), handle representatives thick, and the best grasp's frame (x red, y green,
+z blue).  Right: the best hand's grasp image (occupancy and the friction-cone
 channels as RGB).  matplotlib is imported only here, when a figure is drawn.
 
 References
@@ -41,7 +41,7 @@ def hand_outline(pose: np.ndarray, opening: float, length: float) -> np.ndarray:
 
 
 def plot_agile(cloud: Any, path: str | Path | None = None, *, gripper: Any = "pincher", up: Any = (0.0, 0.0, 1.0),
-               rng: Any = None, result: Any = None, max_hands: int = 40, max_points: int = 6000,
+               rng: Any = None, result: Any = None, max_hands: int = 20, max_points: int = 6000,
                **params: Any) -> Any:
     """Draw the AGILE result on ``cloud`` and write it to ``path`` (PNG) if given.
 
@@ -54,7 +54,7 @@ def plot_agile(cloud: Any, path: str | Path | None = None, *, gripper: Any = "pi
     result : AgileResult, optional
         A result of :func:`graspkit.agile.run_agile` to draw instead of planning.
     max_hands : int
-        Hands drawn (best first).
+        Hands drawn: the best ``max_hands``, coloured by score (a colour bar gives the scale).
     max_points : int
         Cloud points drawn (a seeded random subset).
 
@@ -72,21 +72,27 @@ def plot_agile(cloud: Any, path: str | Path | None = None, *, gripper: Any = "pi
         pts = pts[np.random.default_rng(0).choice(len(pts), max_points, replace=False)]
     g = res.grasps
     geo = res.search.hands.geometry
-    fig = plt.figure(figsize=(11, 5))
+    fig = plt.figure(figsize=(12, 6))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], s=1, c="0.6")
-    colours = plt.get_cmap("tab10")
-    for k in range(min(max_hands, len(g)))[::-1]:
+    # The best ``max_hands`` only, coloured by score (one colour bar), handles drawn thick.
+    k_top = min(max_hands, len(g))
+    cmap = plt.get_cmap("viridis")
+    scores = np.asarray(g.scores[:k_top], dtype=float)
+    lo_s, hi_s = (float(scores.min()), float(scores.max())) if k_top else (0.0, 1.0)
+    norm = plt.Normalize(lo_s, hi_s if hi_s > lo_s else lo_s + 1e-9)
+    for k in range(k_top)[::-1]:  # best last, on top
         line = hand_outline(g.poses[k], geo.opening, min(geo.length, 0.06))
-        hid = int(g.meta["handle_id"][k])
-        if hid >= 0:
-            ax.plot(*line.T, color=colours(hid % 10), lw=2.5)
-        else:
-            ax.plot(*line.T, color="tab:blue", lw=0.8, alpha=0.7)
+        is_handle = int(g.meta["handle_id"][k]) >= 0
+        ax.plot(*line.T, color=cmap(norm(scores[k])), lw=2.8 if is_handle else 1.0)
+    ax.plot([], [], color="0.3", lw=2.8, label="handle representative (thick)")
+    ax.plot([], [], color="0.3", lw=1.0, label="single hand")
     if len(g):
         o, r = g.poses[0, :3, 3], g.poses[0, :3, :3]
-        for i, c in enumerate("rgb"):
-            ax.plot(*np.stack([o, o + 0.03 * r[:, i]]).T, color=c, lw=2)
+        for i, (c, name) in enumerate(zip("rgb", ("x (closing)", "y", "z (approach)"))):
+            ax.plot(*np.stack([o, o + 0.03 * r[:, i]]).T, color=c, lw=2.5, label=f"best hand: tool {name}")
+        sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+        fig.colorbar(sm, ax=ax, shrink=0.7, pad=0.12, label="score (higher is better; handles > 1)")
     lo, hi = pts.min(0), pts.max(0)
     mid, span = (lo + hi) / 2, max(float((hi - lo).max()), 1e-3) / 2
     ax.set_xlim(mid[0] - span, mid[0] + span)
@@ -96,20 +102,21 @@ def plot_agile(cloud: Any, path: str | Path | None = None, *, gripper: Any = "pi
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
     n_h = int(g.info.get("n_handles", 0)) if len(g) else 0
-    ax.set_title(f"AGILE, {g.gripper}: {len(g)} hands, {n_h} handles")
+    ax.set_title(f"AGILE, {g.gripper}: best {k_top} of {len(g)} hands, {n_h} handles", fontsize=10)
     ax2 = fig.add_subplot(1, 2, 2)
     if len(g):
         idx = np.flatnonzero(res.kept)
         best = int(np.argmax(np.isclose(res.search.hands.poses[idx], g.poses[0]).all((1, 2))))
         img = grasp_images(res.search.hands.take(idx[best:best + 1]))[0]
         ax2.imshow(np.moveaxis(img, 0, -1).clip(0, 1), interpolation="nearest")
-        ax2.set_title("best hand's grasp image (R occupancy, G/B friction cone -x/+x)")
+        ax2.set_title("best hand's grasp image\n(R occupancy, G/B friction cone -x/+x)", fontsize=10)
         ax2.set_xlabel("across the closing direction")
         ax2.set_ylabel("from the fingertips back")
     else:
         ax2.text(0.5, 0.5, g.reason or "no grasp", ha="center", va="center", wrap=True)
         ax2.set_axis_off()
-    fig.tight_layout()
+    fig.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=5, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.08, 1, 0.95))
     if path is not None:
         fig.savefig(path, dpi=110)
         plt.close(fig)
