@@ -122,9 +122,9 @@ def plan_grasps(
     up : (3,) float or "auto"
         Direction against gravity in the cloud's frame; default ``(0, 0, 1)`` (robot or world
         frame, z up).  ``"auto"`` takes it from the cloud's support plane
-        (:func:`graspkit.cloud.gravity.estimate_up`).  ``info["up"]`` and ``info["up_source"]``
-        (``"default"``, ``"given"`` or ``"auto"``) record what was used.  With the default on a
-        cloud that looks camera-framed, a :class:`~graspkit.errors.FrameWarning` names the fix.
+        (:func:`graspkit.cloud.gravity.estimate_up`) and records it in ``info["up"]``, with
+        ``info["up_source"] = "auto"``.  With the default on a cloud that looks camera-framed, a
+        :class:`~graspkit.errors.FrameWarning` names the fix.
     **params
         Planner parameters (see each planner's parameter dataclass).
 

@@ -35,7 +35,6 @@ def test_python_blocks_run_verbatim(tmp_path) -> None:
                           env=env, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = proc.stdout
-    assert "default [0.0, 0.0, 1.0]" in out          # the first block's recorded assumption
     assert "\nauto [" in out                          # the camera-frame block estimated up
     assert "reachable;" in out
 

@@ -195,7 +195,8 @@ def resolve_up(cloud: Cloud, up: Any, check_up: Any, *, is_default: bool) -> tup
     -------
     up : (3,) float
     info : dict
-        ``{"up": [x, y, z], "up_source": "auto" | "default" | "given"}``.
+        ``{"up": [x, y, z], "up_source": "auto"}`` when the up was estimated, else empty (the
+        default and a given up are the caller's own).
 
     Warns
     -----
@@ -220,4 +221,5 @@ def resolve_up(cloud: Cloud, up: Any, check_up: Any, *, is_default: bool) -> tup
                 FrameWarning, stacklevel=3)
     else:
         vec, source = check_up(up), "given"
-    return vec, {"up": [float(v) for v in vec], "up_source": source}
+    info = {"up": [float(v) for v in vec], "up_source": source} if source == "auto" else {}
+    return vec, info

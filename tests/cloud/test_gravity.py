@@ -38,7 +38,7 @@ def test_default_up_on_camera_frame_warns_once_with_the_fix(test0) -> None:
     frame = [w for w in caught if issubclass(w.category, FrameWarning)]
     assert len(frame) == 1
     assert "up='auto'" in str(frame[0].message)
-    assert grasps.info["up_source"] == "default" and grasps.info["up"] == [0.0, 0.0, 1.0]
+    assert "up_source" not in grasps.info    # only an estimated up is recorded
 
 
 def test_up_auto_records_what_it_chose(test0) -> None:
@@ -67,7 +67,7 @@ def test_explicit_up_is_recorded_and_not_warned(test0) -> None:
         warnings.simplefilter("always")
         grasps = graspkit.plan_grasps(test0, "cna", gripper="vacuum", rng=0, up=(0.0, 0.0, 1.0))
     assert not [w for w in caught if issubclass(w.category, FrameWarning)]
-    assert grasps.info["up_source"] == "given"
+    assert "up_source" not in grasps.info
 
 
 def test_auto_without_a_support_plane_raises(pcd2) -> None:
