@@ -65,11 +65,15 @@ def plot_reach_map(results: Sequence[StudyResult], path: str | Path) -> Path:
             ax.set_xlim(sy / 2 + 0.02, -sy / 2 - 0.02)
             ax.set_ylim(-sx / 2 - 0.02, sx / 2 + 0.02)
             ax.set_title(f"{_TITLES.get(cond, cond)}\n{100 * r.fraction(cond):.0f} % reachable", fontsize=8)
-            ax.set_xticks([])
-            ax.set_yticks([])
+            ax.set_xticks(np.round(np.linspace(-0.15, 0.15, 3) if sy < 0.5 else np.linspace(-0.2, 0.2, 3), 2))
+            ax.set_yticks(np.round(np.arange(-0.3, 0.31, 0.1), 1) if sx >= 0.5 else np.round(np.linspace(-sx / 2, sx / 2, 5), 2))
+            ax.tick_params(labelsize=7)
             for sp in ax.spines.values():
                 sp.set_visible(False)
-        row[0].set_ylabel(f"{r.arm} arm ({r.gripper})\nfar half above the dotted line", fontsize=8)
+        row[0].set_ylabel(f"{r.arm} arm ({r.gripper})\ntote x (m, away from the robot;\nfar half above the dotted line)",
+                          fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("tote y (m, + = robot's left)", fontsize=8)
     cb = fig.colorbar(im, ax=axes, shrink=0.6, location="right")
     cb.set_label("fraction of rolls reachable (top-down grasps)", fontsize=8)
     fig.suptitle("Reachability of top-down grasps over the ARC'17 tote (robot below each panel)", fontsize=10)
