@@ -46,7 +46,7 @@ def plot_planning_times(times: Mapping[str, Sequence[float]], path: str | Path, 
     plt = _pyplot()
     labels = list(times)
     data = [np.asarray(times[k], dtype=float) for k in labels]
-    fig, ax = plt.subplots(figsize=(max(5.0, 1.4 * len(labels) + 2), 4.0))
+    fig, ax = plt.subplots(figsize=(max(5.0, 1.4 * len(labels) + 2), 4.6))
     pos = np.arange(1, len(labels) + 1)
     present = [i for i, d in enumerate(data) if d.size]
     if present:
@@ -63,9 +63,12 @@ def plot_planning_times(times: Mapping[str, Sequence[float]], path: str | Path, 
         ys = [thesis_max_s[k] for k in labels if k in thesis_max_s]
         if xs:
             ax.plot(xs, ys, "r_", ms=18, mew=2, label="thesis maximum (real system)")
-            ax.legend(fontsize=8, loc="upper left")
+    ax.plot([], [], ".", color="#1f77b4", ms=6, label="one call (measured)")
+    ax.plot([], [], "-", color="#ff7f0e", label="median (box: quartiles, whiskers: 1.5 IQR)")
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, frameon=False)
     ax.set_yscale("log")
     ax.set_xticks(pos, labels, fontsize=9)
+    ax.set_xlabel("planner (gripper)")
     ax.set_ylabel("planning time per call (s, log scale)")
     ax.set_title("Time each planner takes to compute a set of grasps (measured)", fontsize=10)
     ax.grid(axis="y", alpha=0.3, which="both")
@@ -89,9 +92,11 @@ def plot_combined(rows: Mapping[str, Mapping[str, Any]], path: str | Path) -> Pa
     ax.invert_yaxis()
     ax.set_xlim(0, 105)
     ax.set_xlabel("success (% of attempts)")
+    ax.set_ylabel("item")
     mean = float(np.mean(comb)) if len(comb) else float("nan")
-    ax.legend(fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.04), ncol=2, frameon=False)
-    ax.set_title(f"Combined scheme: {mean:.1f}% of attempts pick the item", fontsize=9, pad=22)
+    # Legend above the bars, title above the legend: neither covers the data or the other.
+    ax.legend(fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2, frameon=False)
+    ax.set_title(f"Combined scheme: {mean:.1f}% of attempts pick the item", fontsize=9, pad=20)
     fig.tight_layout()
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
@@ -109,13 +114,15 @@ def plot_oracle(oracle: Mapping[str, Mapping[str, Mapping[str, Any]]], thesis: M
         vals = [100 * oracle[n].get(g, {}).get("success_fraction", 0.0) for n in names]
         ax.barh(y + off, vals, height=0.38, color=color, label=f"{g}: successful poses %")
         marked = [i for i, n in enumerate(names) if n in thesis.get(g, ())]
-        ax.plot([-2] * len(marked), y[marked] + off, "o", ms=3, color=color)
+        ax.plot([-2] * len(marked), y[marked] + off, "o", ms=3, color=color,
+                label=f"{g}: thesis Table 4.1 marks it graspable")
     ax.set_yticks(y, names, fontsize=7)
     ax.invert_yaxis()
     ax.set_xlim(-4, 100)
-    ax.set_xlabel("share of candidate poses that lift the item (%); dots at left = thesis Table 4.1 mark")
-    ax.set_title("Table 4.1 oracle: outcome model over sampled poses", fontsize=9)
-    ax.legend(fontsize=7, loc="lower right")
+    ax.set_xlabel("share of candidate poses that lift the item (%)")
+    ax.set_ylabel("item")
+    ax.legend(fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2, frameon=False)
+    ax.set_title("Table 4.1 oracle: outcome model over sampled poses", fontsize=9, pad=34)
     fig.tight_layout()
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
