@@ -42,3 +42,18 @@ def test_too_few_points_is_an_empty_result(method, n) -> None:
 def test_invalid_cloud_raises(method) -> None:
     with pytest.raises(InvalidCloudError):
         graspkit.plan_grasps(np.zeros((5, 2)), method, rng=0)
+
+
+def test_bundled_samples_exist_and_read() -> None:
+    for name in graspkit.data.samples():
+        path = graspkit.data.sample(name)
+        assert path.is_file()
+        cloud = graspkit.read_cloud(path)
+        assert np.isfinite(np.asarray(cloud.points)).all(axis=1).sum() > 1000
+
+
+def test_unknown_sample_names_the_valid_ones() -> None:
+    from graspkit.errors import InvalidParameterError
+
+    with pytest.raises(InvalidParameterError, match="krylon, pcd2, test0"):
+        graspkit.data.sample("object")
