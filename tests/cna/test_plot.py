@@ -19,8 +19,10 @@ def test_plot_writes_a_figure(tmp_path):
     assert out.stat().st_size > 20_000
     axes = fig.get_axes()
     assert len(axes) == 2
-    labels = [t.get_text() for t in axes[1].get_legend().get_texts()]
+    assert axes[1].get_legend() is None  # the legend is the figure's, outside the axes
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert any("plane" in t for t in labels) and any("centroid" in t for t in labels)
+    assert any("approach" in t for t in labels)
 
 
 def test_plot_of_a_cloud_without_grasp_still_renders(tmp_path):
