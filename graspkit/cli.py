@@ -1,7 +1,7 @@
 """The ``graspkit`` command.
 
 Subcommands: ``info``, ``plan``, ``demo``, plus those that feature packages add through a
-``register(subparsers)`` function in their own ``cli`` module (see ``_FEATURE_CLIS``).
+``register(subparsers)`` function in their own ``cli`` module (see ``COMMANDS``).
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "robot": ("graspkit.robot.cli", "Baxter reachability: study, grasp checks"),
     "pick": ("graspkit.strategy.cli", "plan a pick with the strategy table or the learned selector"),
     "experiments": ("graspkit.experiments.cli", "reproduce the thesis's chapter 4 in simulation (tables, figures, goals)"),
+    "view": ("graspkit.viz.cli", "serve a 3D view of a cloud and its grasps on localhost (viser)"),
 }
 
 #: Methods with a ``--plot`` figure: name -> ``"module:function"``.
@@ -44,7 +45,10 @@ def _plot_function(method: str) -> Any:
 
 def _cmd_info(args: argparse.Namespace) -> int:
     from .cloud.io import read_cloud
+    from .viz import cli as viz_cli  # ros: bags
 
+    if viz_cli.is_bag_path(args.file):  # ros: bags
+        return viz_cli.cmd_info_bag(args)  # ros: bags
     cloud = read_cloud(args.file)
     n_finite = int(cloud.finite_mask.sum())
     print(f"file:       {args.file}")
@@ -62,7 +66,10 @@ def _cmd_info(args: argparse.Namespace) -> int:
 def _cmd_plan(args: argparse.Namespace) -> int:
     from .cloud.io import read_cloud
     from .planners import plan_grasps
+    from .viz import cli as viz_cli  # ros: bags, --out, --bag-out, --export
 
+    if viz_cli.wants_plan(args) and not args.plot:  # ros: bags, --out, --bag-out, --export
+        return viz_cli.cmd_plan(args)  # ros: bags, --out, --bag-out, --export
     cloud = read_cloud(args.file)
     params = parse_params(args.param)
     plot = _plot_function(args.method) if args.plot else None
@@ -169,6 +176,7 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     p.add_argument("--plot", default=None, metavar="PNG",
                    help=f"write the planner's figure ({', '.join(FIGURES)})")
     p.add_argument("--param", action="append", metavar="NAME=VALUE", help="planner parameter")
+    importlib.import_module("graspkit.viz.cli").add_plan_arguments(p)  # ros: bag and output options
     p.set_defaults(func=_cmd_plan)
 
     p = sub.add_parser("demo", help="plan grasps on a bundled real cloud with every planner")
