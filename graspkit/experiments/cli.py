@@ -52,6 +52,8 @@ def _cmd_experiments(args: argparse.Namespace) -> int:
             kw["stages"] = tuple(x.strip() for x in args.stages.split(",") if x.strip())
         kw["position_error_m"] = args.position_error_cm / 100.0
         kw["angle_error_deg"] = args.angle_error_deg
+        if args.obstacles is not None:
+            kw["obstacles"] = bool(args.obstacles)
         params = ExperimentParams(**kw)
     progress = False if args.no_progress else (True if args.progress else None)
     res = run_experiments(params, progress=progress)
@@ -91,6 +93,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--stow-runs", type=int, default=None, help="15-minute stow runs per policy (default 2)")
     p.add_argument("--position-error-cm", type=float, default=1.0, help="mean robot position error (cm)")
     p.add_argument("--angle-error-deg", type=float, default=1.0, help="mean robot orientation error (deg)")
+    p.add_argument("--obstacles", action=argparse.BooleanOptionalAction, default=None,
+                   help="the trials pass the planners the rest of the frame as obstacles= (default on)")
     p.add_argument("--no-figures", action="store_true")
     p.add_argument("--stages", default=None,
                    help="measure only these parts: comma-separated subset of oracle,strategies,comparison,clutter")

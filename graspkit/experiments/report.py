@@ -205,6 +205,8 @@ def _non_default_flags(p: Any) -> str:
         out += f" --position-error-cm {p.position_error_m * 100:g}"
     if p.angle_error_deg != d.angle_error_deg:
         out += f" --angle-error-deg {p.angle_error_deg:g}"
+    if p.obstacles != d.obstacles:
+        out += " --obstacles" if p.obstacles else " --no-obstacles"
     return out
 
 
@@ -380,6 +382,8 @@ def write_experiments(res: ExperimentResults, out_dir: str | Path, *, figures: b
         f"{p.angle_error_deg:.1f} deg (`graspkit.evaluate.ImprecisionParams`); sensor noise and segmentation "
         "leakage as in `graspkit.evaluate.isolated_trials`",
         f"- Baxter reachability filter on: {', '.join(p.robot_planners)}",
+        "- obstacles: " + ("the trials pass each planner the rest of the frame (tote walls and floor) as `obstacles=`"
+                           if p.obstacles else "none passed to the planners"),
         f"- Table 4.1 oracle: {p.oracle_placements} placements per item, {p.oracle_candidates} poses per sampler; "
         + (f"clutter: {p.clutter_rounds} totes of {p.clutter_items} items per policy; stow: {p.stow_runs} "
            "15-minute run(s) of 20 items per policy" if p.clutter else "clutter and stow not run"),

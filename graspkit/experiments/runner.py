@@ -225,10 +225,19 @@ def merge_results(old: ExperimentResults, new: ExperimentResults) -> ExperimentR
     for st in stages:
         if stage_keys[st] in new.stage_s:
             old.stage_s[f"{stage_keys[st]} (re-measured)"] = new.stage_s[stage_keys[st]]
+    def setting(q: ExperimentParams) -> str:
+        return (f"imprecision {q.position_error_m * 100:g} cm / {q.angle_error_deg:g} deg, "
+                f"obstacles {'on' if q.obstacles else 'off'}")
+
+    kept = [st for st in STAGES if st not in stages and st in old.params.stages]
+    if kept and setting(old.params) != setting(new.params):
+        old.notes.append(f"the stages kept from the saved run ({', '.join(kept)}) were measured with "
+                         f"{setting(old.params)}; the page's settings are those of the re-measured stages")
     old.notes.append(f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}: re-measured {', '.join(stages)} "
-                     f"in {new.wall_s:.0f} s (seed {new.params.seed}, {new.params.attempts} attempts) with the code and "
-                     f"models of that time; planners then: " + ", ".join(
+                     f"in {new.wall_s:.0f} s (seed {new.params.seed}, {new.params.attempts} attempts, "
+                     f"{setting(new.params)}) with the code and models of that time; planners then: " + ", ".join(
                          f"{k} {'available' if not v else 'unavailable'}" for k, v in new.availability.items()))
+    old.params = replace(new.params, stages=tuple(st for st in STAGES if st in stages or st in old.params.stages))
     return old
 
 

@@ -16,3 +16,22 @@ def test_oracle_is_reproducible_and_its_counts_are_consistent():
     b = oracle_item("composition_book", "pincher", placements=1, candidates=30, rng=3)
     assert a == b
     assert 0.0 <= a["success_fraction"] <= 1.0 and a["placements_ok"] <= a["placements"]
+
+
+def test_share_of_the_achievable_by_hand():
+    import math
+
+    from graspkit.experiments.oracle import achievable_share
+
+    oracle = {"a": {"vacuum": {"liftable": True, "placements": 6, "placements_ok": 6}},
+              "b": {"vacuum": {"liftable": True, "placements": 6, "placements_ok": 4},
+                    "pincher": {"liftable": False, "placements": 6, "placements_ok": 0}},
+              "c": {"vacuum": {"liftable": False, "placements": 6, "placements_ok": 2}}}
+    per_item = {"a": 80.0, "b": 50.0, "c": 100.0, "d": 30.0}  # d: no oracle verdict
+    s = achievable_share(per_item, oracle, "vacuum")
+    # mean success over a, b = 65; oracle success (6/6, 4/6) = 83.33 %; share = 65 / 83.33
+    assert s["items"] == 2 and s["left_out"] == 2
+    assert math.isclose(s["success"], 65.0) and math.isclose(s["oracle"], 250.0 / 3)
+    assert math.isclose(s["share"], 78.0)
+    none = achievable_share(per_item, oracle, "pincher")
+    assert none["items"] == 0 and math.isnan(none["share"])

@@ -34,6 +34,10 @@ def test_quick_run_writes_every_page_and_figure(quick_run):
     assert "seed 3" in index and "1 attempts per item" in index and "wall time" in index
     for link in ("table_4_1.md", "combined.md", "agile_vs_haf.md", "trials/results.md"):
         assert f"]({link})" in index
+    assert "Share of the achievable % (oracle-liftable items)" in index
+    tables = (out / "tables_4_3_to_4_5.md").read_text()
+    assert tables.count("Share of the achievable: over the items") == 1  # the definition
+    assert tables.count("Share of the achievable: **") >= 1  # one line per strategy run
 
 
 def test_quick_run_numbers_are_consistent(quick_run):
@@ -57,6 +61,15 @@ def test_quick_run_numbers_are_consistent(quick_run):
     # the planning-time log has one entry per planner call
     assert len(doc["planner_calls"]["cna+vacuum"]) == 2
     assert doc["clutter"] == {"skipped": "quick mode (clutter and stow are not run)"}
+    # share of the achievable = the strategy's mean success / the oracle's, over the oracle-liftable items
+    a = doc["summary"]["strategies"]["CNA with vacuum"]["achievable"]
+    ok = [n for n in cv["per_item"] if doc["oracle"][n]["vacuum"]["liftable"]]
+    assert a["items"] == len(ok) and a["left_out"] == 2 - len(ok)
+    if ok:
+        o = [100 * doc["oracle"][n]["vacuum"]["placements_ok"] / doc["oracle"][n]["vacuum"]["placements"] for n in ok]
+        assert a["share"] == pytest.approx(100 * sum(cv["per_item"][n] for n in ok) / sum(o))
+    assert doc["params"]["obstacles"] is bool(ExperimentParams().obstacles)
+    assert cv["config"]["obstacles"] is doc["params"]["obstacles"]
 
 
 def test_same_seed_gives_the_same_trials(quick_run, tmp_path):
@@ -115,3 +128,15 @@ def test_one_stage_is_re_measured_into_a_saved_run(quick_run, tmp_path):
     assert "re-measured comparison" in (dst / "index.md").read_text()
     with pytest.raises(InvalidParameterError, match="stages"):
         ExperimentParams(stages=("everything",))
+
+
+def test_merge_takes_the_re_measured_stages_settings_and_notes_the_kept_ones():
+    from graspkit.experiments.runner import ExperimentResults, merge_results
+
+    old = ExperimentResults(params=ExperimentParams(angle_error_deg=1.0, obstacles=False, stages=("oracle", "clutter")))
+    new = ExperimentResults(params=ExperimentParams(angle_error_deg=2.0, obstacles=True, stages=("strategies",)))
+    merged = merge_results(old, new)
+    assert merged.params.angle_error_deg == 2.0 and merged.params.obstacles is True
+    assert merged.params.stages == ("oracle", "strategies", "clutter")
+    assert "(oracle, clutter) were measured with imprecision 1 cm / 1 deg, obstacles off" in merged.notes[0]
+    assert "re-measured strategies" in merged.notes[1] and "2 deg, obstacles on" in merged.notes[1]
