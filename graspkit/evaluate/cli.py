@@ -4,6 +4,11 @@ Examples
 --------
 ``graspkit evaluate --planner cna --gripper vacuum --items all --attempts 10 --out results/``
 ``graspkit evaluate --planner cna,cna --gripper vacuum,pincher --items compatible --quick``
+``graspkit evaluate --items all --attempts 5 --workers 2 --out results/`` (two local processes)
+``graspkit evaluate --items all --attempts 10 --scheduler tcp://host:8786 --out results/ --resume``
+
+Each attempt's record is appended to ``OUT/trials_<planner>_<gripper>.jsonl`` the moment it
+finishes; ``--resume`` reruns only the attempts missing from it.
 """
 
 from __future__ import annotations
@@ -26,7 +31,9 @@ def _split(text: str) -> list[str]:
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from ..errors import InvalidParameterError
-    from .reports import results_markdown, write_report
+    from pathlib import Path
+
+    from .reports import _slug, results_markdown, write_report
     from .trials import ImprecisionParams, isolated_trials, resolve_items
 
     planners, grippers = _split(args.planner), _split(args.gripper)
@@ -58,9 +65,11 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             quick = [n for n in QUICK_ITEMS if n in names] if args.items.strip().lower() == "all" else []
             items = (quick or names)[:3]
             n_attempts = min(attempts, 2)
+        journal = Path(args.out) / f"trials_{_slug(planner)}_{_slug(gripper)}.jsonl"
         res = isolated_trials(planner, items, gripper, n_attempts, rng=args.seed, robot=True if args.robot else None,
                               noise=noise, planner_params=params,
-                              progress=None if not args.no_progress else False)
+                              progress=None if not args.no_progress else False, workers=args.workers,
+                              scheduler=args.scheduler, journal=journal, resume=args.resume)
         results.append(res)
     wall = time.perf_counter() - t0
     paths = write_report(results, args.out, figures=not args.no_figures)
@@ -88,6 +97,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("--position-error-cm", type=float, default=1.0, help="mean robot position error (cm)")
     p.add_argument("--angle-error-deg", type=float, default=1.0, help="mean robot orientation error (deg)")
     p.add_argument("--param", action="append", metavar="NAME=VALUE", help="planner parameter")
+    p.add_argument("--workers", type=int, default=1,
+                   help="local worker processes (default 1: this process); with --scheduler local, the cluster size")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run the attempts on a Dask cluster: 'tcp://host:8786' or 'local' (needs graspkit[distributed])")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the attempts already in OUT/trials_<planner>_<gripper>.jsonl and run the rest")
     p.add_argument("--no-figures", action="store_true")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=_cmd_evaluate)

@@ -232,13 +232,13 @@ def write_report(results: TrialResults | Sequence[TrialResults], out_dir: str | 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths: dict[str, Path] = {}
+    from ..cloud.io import atomic_write_bytes
+
     md = out / "results.md"
-    md.write_text("# Simulated isolated-item trials\n\n" + results_markdown(res_list, thesis=thesis))
+    atomic_write_bytes(md, ("# Simulated isolated-item trials\n\n" + results_markdown(res_list, thesis=thesis)).encode())
     paths["markdown"] = md
     js = out / "results.json"
-    tmp = js.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps({"strategies": [r.to_dict() for r in res_list]}, indent=1))
-    tmp.replace(js)
+    atomic_write_bytes(js, json.dumps({"strategies": [r.to_dict() for r in res_list]}, indent=1).encode())
     paths["json"] = js
     if figures:
         paths["success_per_strategy"] = plot_success_per_strategy(res_list, out / "success_per_strategy.png",

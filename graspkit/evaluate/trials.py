@@ -358,6 +358,44 @@ def _robot_callable(robot: Any, spec: GripperSpec) -> Callable[[Grasps], tuple[G
     return lambda g: filter_reachable(g, **kwargs)
 
 
+class _TrialContext:
+    """Everything an attempt reads besides ``(item, attempt)``: sent once to each worker.
+
+    The planner and robot-filter callables (a loaded model, a Pinocchio robot) are built on first
+    use in the process that runs the attempts, and never pickled.
+    """
+
+    def __init__(self, *, seed: int, planner: Any, planner_params: Mapping[str, Any], spec: GripperSpec, robot: Any,
+                 imprecision: ImprecisionParams, params: OutcomeParams, camera: Any, sensor_noise: Any,
+                 leakage_px: int) -> None:
+        self.seed, self.planner, self.planner_params, self.spec, self.robot = seed, planner, dict(planner_params), spec, robot
+        self.imprecision, self.params, self.camera = imprecision, params, camera
+        self.sensor_noise, self.leakage_px = sensor_noise, leakage_px
+        self._runtime: tuple[Callable, Callable | None] | None = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {**self.__dict__, "_runtime": None}
+
+    def runtime(self) -> tuple[Callable, Callable | None]:
+        """``(plan, robot_filter)``, built once per process."""
+        if self._runtime is None:
+            self._runtime = (_planner_callable(self.planner, self.planner_params)[1],
+                             _robot_callable(self.robot, self.spec))
+        return self._runtime
+
+
+def _attempt_task(ctx: _TrialContext, task: tuple[str, int]) -> AttemptRecord:
+    """One attempt as a task of :func:`graspkit.parallel.run_tasks`."""
+    plan, robot_filter = ctx.runtime()
+    return run_attempt(task[0], task[1], seed=ctx.seed, plan=plan, spec=ctx.spec, robot_filter=robot_filter,
+                       imprecision=ctx.imprecision, params=ctx.params, camera=ctx.camera,
+                       sensor_noise=ctx.sensor_noise, leakage_px=ctx.leakage_px)
+
+
+def _record_from_json(d: Mapping[str, Any]) -> AttemptRecord:
+    return AttemptRecord(**d)
+
+
 def _attempt_rngs(seed: int, item: str, attempt: int) -> list[np.random.Generator]:
     ss = np.random.SeedSequence([seed, zlib.crc32(item.encode()), attempt])
     return [np.random.default_rng(s) for s in ss.spawn(5)]
@@ -467,6 +505,10 @@ def isolated_trials(
     leakage_px: int = 2,
     planner_params: Mapping[str, Any] | None = None,
     progress: bool | None = None,
+    workers: int = 1,
+    scheduler: Any = None,
+    journal: Any = None,
+    resume: bool = False,
 ) -> TrialResults:
     """Run the thesis's isolated-object test for one strategy (planner + gripper).
 
@@ -502,7 +544,20 @@ def isolated_trials(
     planner_params : dict, optional
         Extra keyword arguments for the planner.
     progress : bool, optional
-        Show a tqdm bar; default only when stderr is a terminal.
+        Show a tqdm bar (attempts finished, by all workers); default only when stderr is a terminal.
+    workers : int
+        1 (default): attempts run in this process.  N: N local worker processes (``planner`` and
+        ``robot`` callables must then be module-level functions).
+    scheduler : None, str or dask.distributed.Client
+        Run the attempts on a Dask cluster: an address such as ``"tcp://host:8786"``, ``"local"``
+        (a local cluster of ``workers`` processes) or a client; needs ``graspkit[distributed]``.
+    journal : path, optional
+        Append-only JSONL: each attempt's record is written as soon as it finishes.
+    resume : bool
+        Keep the attempts already in ``journal`` (same seed and configuration) and run the others.
+
+    Every attempt's randomness comes from ``(seed, item, attempt)`` alone, so the records are the
+    same for any ``workers`` and ``scheduler`` (apart from the measured times).
 
     Returns
     -------
@@ -512,9 +567,10 @@ def isolated_trials(
     ----------
     Thesis section 4.1.3 and Tables 4.3-4.5.
     """
+    import hashlib
     import sys
 
-    from tqdm.auto import tqdm
+    from ..parallel import check_workers, run_tasks
 
     if not isinstance(attempts, (int, np.integer)) or attempts < 1:
         raise InvalidParameterError(f"attempts must be a positive integer, got {attempts!r}")
@@ -528,24 +584,30 @@ def isolated_trials(
         seed = int(np.random.SeedSequence().entropy % (2**31 - 1))
     else:
         seed = int(rng)
-    pname, plan = _planner_callable(planner, dict(planner_params or {}))
-    robot_filter = _robot_callable(robot, spec)
+    pname, _ = _planner_callable(planner, dict(planner_params or {}))  # fails early on an unknown name
+    check_workers(workers)
     if progress is None:
         progress = sys.stderr.isatty()
     results = TrialResults(planner=pname, gripper=spec.name, attempts=int(attempts), seed=seed, config={
         "imprecision": asdict(noise), "outcome_params": asdict(params), "robot": robot is not None and robot is not False,
         "leakage_px": leakage_px, "planner_params": dict(planner_params or {}),
     })
+    ctx = _TrialContext(seed=seed, planner=planner, planner_params=dict(planner_params or {}), spec=spec, robot=robot,
+                        imprecision=noise, params=params, camera=camera, sensor_noise=sensor_noise,
+                        leakage_px=leakage_px)
+    tasks = [(name, k) for name in names for k in range(attempts)]
+    fingerprint = hashlib.sha256(json.dumps({"planner": pname, "gripper": spec.name, "seed": seed,
+                                             "config": results.config, "camera": repr(camera),
+                                             "sensor_noise": repr(sensor_noise)},
+                                            sort_keys=True, default=repr).encode()).hexdigest()[:16]
     t0 = time.perf_counter()
-    with tqdm(total=len(names) * attempts, disable=not progress, desc=results.label, unit="attempt") as bar:
-        for name in names:
-            for k in range(attempts):
-                rec = run_attempt(name, k, seed=seed, plan=plan, spec=spec, robot_filter=robot_filter,
-                                  imprecision=noise, params=params, camera=camera, sensor_noise=sensor_noise,
-                                  leakage_px=leakage_px)
-                results.records.append(rec)
-                bar.update(1)
-            log.debug("%s: %s %.0f%%", results.label, name, results.per_item()[name])
+    results.records = run_tasks(_attempt_task, tasks, shared=ctx, keys=[f"{n}/{k}" for n, k in tasks],
+                                workers=workers, scheduler=scheduler, journal=journal, resume=resume,
+                                fingerprint=fingerprint, encode=asdict, decode=_record_from_json,
+                                progress=bool(progress), desc=results.label, unit="attempt")
     results.wall_s = time.perf_counter() - t0
+    if log.isEnabledFor(logging.DEBUG):
+        for name, pct in results.per_item().items():
+            log.debug("%s: %s %.0f%%", results.label, name, pct)
     return results
 
