@@ -7,8 +7,9 @@
   ``extra_info["cluster_start_s"]``), as on a cluster that is up before the run.  ``extra_info``
   holds the summed task time (``task_s``: scene, render, planner and outcome of every attempt), the
   speed-up to compute against ``serial``, and the load average at the start.
-* ``test_task_overhead[...]``: 200 no-op tasks, the wall time per task of each executor
-  (``serial`` and ``serial_journal``: the in-process loop without and with the JSONL journal).
+* ``test_task_overhead[mode-n]``: ``n`` = 2 and 202 no-op tasks on each executor (``serial`` and
+  ``serial_journal``: the in-process loop without and with the JSONL journal).  The per-task
+  overhead is the slope, ``(t(202) - t(2)) / 200``; ``t(2)`` is the fixed cost (a pool's start).
 
 Run with ``pytest benchmarks/bench_parallel.py --benchmark-columns=min,mean,rounds``.
 """
@@ -26,10 +27,6 @@ from graspkit.parallel import run_tasks
 
 ATTEMPTS = 5
 NOOP_TASKS = 200
-
-
-def _noop(shared, task):
-    return task
 
 
 @pytest.fixture(scope="module")
@@ -58,11 +55,12 @@ def test_evaluate_40x5(benchmark, mode, cluster):
     assert len(res.records) == len(items) * ATTEMPTS
 
 
+@pytest.mark.parametrize("n", [2, NOOP_TASKS + 2])
 @pytest.mark.parametrize("mode", ["serial", "serial_journal", "workers2", "dask2"])
-def test_task_overhead(benchmark, mode, cluster, tmp_path):
-    tasks = list(range(NOOP_TASKS))
+def test_task_overhead(benchmark, mode, n, cluster, tmp_path):
+    tasks = list(range(1, n + 1))
     kw = {"serial": {}, "serial_journal": {"journal": tmp_path / "j.jsonl"}, "workers2": {"workers": 2},
           "dask2": {"scheduler": cluster[0]}}[mode]
-    out = benchmark.pedantic(lambda: run_tasks(_noop, tasks, **kw), rounds=3, iterations=1)
-    benchmark.extra_info["per_task_s"] = benchmark.stats.stats.min / NOOP_TASKS
+    # ``max(0, task)``: a no-op task whose function every worker can import (a builtin)
+    out = benchmark.pedantic(lambda: run_tasks(max, tasks, shared=0, **kw), rounds=3, iterations=1)
     assert out == tasks

@@ -179,3 +179,16 @@ def test_scheduler_without_dask_raises_missing_dependency(monkeypatch):
     monkeypatch.setitem(sys.modules, "dask", None)
     with pytest.raises(MissingDependencyError, match="graspkit\\[distributed\\]"):
         run_tasks(_draw, task_seeds(0, 2), shared=1.0, scheduler="tcp://127.0.0.1:8786")
+
+
+def test_experiments_oracle_same_on_two_processes():
+    from dataclasses import replace
+
+    from graspkit.experiments.runner import quick_params, run_experiments
+
+    p = replace(quick_params(seed=0, items=["composition_book", "balloons"]), stages=("oracle",))
+    serial = run_experiments(p, progress=False)
+    two = run_experiments(p, progress=False, workers=2)
+    assert list(serial.oracle) == ["composition_book", "balloons"]
+    assert json.dumps(two.oracle, sort_keys=True) == json.dumps(serial.oracle, sort_keys=True)
+    assert serial.oracle["composition_book"]["vacuum"]["liftable"]  # the oracle found something to compare

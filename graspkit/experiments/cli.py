@@ -55,7 +55,7 @@ def _cmd_experiments(args: argparse.Namespace) -> int:
         kw["angle_error_deg"] = args.angle_error_deg
         params = ExperimentParams(**kw)
     progress = False if args.no_progress else (True if args.progress else None)
-    res = run_experiments(params, progress=progress)
+    res = run_experiments(params, progress=progress, workers=args.workers, scheduler=args.scheduler)
     if args.merge:
         from .runner import merge_results
 
@@ -99,6 +99,9 @@ def register(subparsers: Any) -> None:
                    help="rewrite the pages and figures from OUT/experiments.json without running anything")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--progress", action="store_true", help="show the progress bar even when stderr is not a terminal")
+    p.add_argument("--workers", type=int, default=1, help="local worker processes of the Table 4.1 oracle (default 1)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run the Table 4.1 oracle on a Dask cluster: 'tcp://host:8786' or 'local'")
     p.set_defaults(func=_cmd_experiments)
 
 

@@ -535,7 +535,16 @@ def _clutter_and_stow(p: ExperimentParams, bar: Any = None) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------- the run
-def run_experiments(params: ExperimentParams | None = None, *, progress: bool | None = None) -> ExperimentResults:
+def _oracle_task(p: ExperimentParams, task: tuple[str, str]) -> dict[str, Any]:
+    """One (item, gripper) of the Table 4.1 oracle, seeded by ``(seed, item, gripper)`` alone."""
+    n, gr = task
+    rng = np.random.default_rng([p.seed, zlib.crc32(n.encode()), zlib.crc32(gr.encode())])
+    return oracle_item(n, gr, placements=p.oracle_placements, candidates=p.oracle_candidates,
+                       min_fraction=p.oracle_min_fraction, rng=rng)
+
+
+def run_experiments(params: ExperimentParams | None = None, *, progress: bool | None = None, workers: int = 1,
+                    scheduler: Any = None) -> ExperimentResults:
     """Measure everything of the chapter 4 reproduction.
 
     Parameters
@@ -544,6 +553,11 @@ def run_experiments(params: ExperimentParams | None = None, *, progress: bool | 
         Defaults: seed 0, 10 attempts, all 40 items.
     progress : bool, optional
         Show a tqdm bar (default: when stderr is a terminal).
+    workers : int
+        Local worker processes of the Table 4.1 oracle (1: this process).
+    scheduler : None, str or dask.distributed.Client
+        Run the Table 4.1 oracle on a Dask cluster (see :func:`graspkit.parallel.run_tasks`).
+        Each oracle task is seeded by ``(seed, item, gripper)``, so the table is the same on any executor.
 
     Returns
     -------
@@ -590,14 +604,15 @@ def run_experiments(params: ExperimentParams | None = None, *, progress: bool | 
     with tqdm(total=total, disable=not progress, desc="chapter 4", unit="step") as bar:
         # Table 4.1 oracle
         t0 = time.perf_counter()
-        for n in (names if "oracle" in p.stages else []):
-            res.oracle[n] = {}
-            for gr in oracle_grippers:
-                bar.set_postfix_str(f"oracle {gr}: {n}")
-                rng = np.random.default_rng([p.seed, zlib.crc32(n.encode()), zlib.crc32(gr.encode())])
-                res.oracle[n][gr] = oracle_item(n, gr, placements=p.oracle_placements, candidates=p.oracle_candidates,
-                                                min_fraction=p.oracle_min_fraction, rng=rng)
-                bar.update(1)
+        if "oracle" in p.stages:
+            from ..parallel import run_tasks
+
+            tasks = [(n, gr) for n in names for gr in oracle_grippers]
+            bar.set_postfix_str("oracle")
+            found = run_tasks(_oracle_task, tasks, shared=p, workers=workers, scheduler=scheduler,
+                              on_done=lambda i, r: bar.update(1))
+            for (n, gr), r in zip(tasks, found):
+                res.oracle.setdefault(n, {})[gr] = r
         res.stage_s["oracle"] = time.perf_counter() - t0
 
         # Tables 4.3-4.5

@@ -167,8 +167,8 @@ def _dask(fn: Callable, shared: Any, tasks: Sequence, todo: list[int], finish: C
     futures = {client.submit(_call_dask, fn, shared_f, tasks[i], key=f"graspkit-{name}-{token}-{i}", pure=False,
                              retries=retries): i for i in todo}
     try:
-        for f in as_completed(list(futures)):
-            finish(futures[f], f.result())
+        for f, result in as_completed(list(futures), with_results=True):
+            finish(futures[f], result)
             f.release()
     finally:
         client.cancel([*futures, shared_f])
@@ -191,6 +191,7 @@ def run_tasks(
     progress: bool = False,
     desc: str | None = None,
     unit: str = "task",
+    on_done: Callable[[int, Any], None] | None = None,
 ) -> list[Any]:
     """``[fn(shared, task) for task in tasks]``, on the executor chosen by ``workers`` / ``scheduler``.
 
@@ -223,6 +224,9 @@ def run_tasks(
         A tqdm bar counting finished tasks (of all workers).
     desc, unit : str
         Label and unit of the bar.
+    on_done : callable, optional
+        ``on_done(index, result)``, called in this process as each task finishes (an outer progress
+        bar, a log line); not called for the tasks read back from the journal.
 
     Returns
     -------
@@ -265,6 +269,8 @@ def run_tasks(
             if jr is not None:
                 jr.append(names[i], enc(result))
             bar.update(1)
+            if on_done is not None:
+                on_done(i, result)
 
         if not todo:
             return results
