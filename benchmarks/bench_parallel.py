@@ -10,6 +10,7 @@
 * ``test_task_overhead[mode-n]``: ``n`` = 2 and 202 no-op tasks on each executor (``serial`` and
   ``serial_journal``: the in-process loop without and with the JSONL journal).  The per-task
   overhead is the slope, ``(t(202) - t(2)) / 200``; ``t(2)`` is the fixed cost (a pool's start).
+  ``dask2_chunk8`` sends 8 tasks per Dask task (``chunksize=8``).
 
 Run with ``pytest benchmarks/bench_parallel.py --benchmark-columns=min,mean,rounds``.
 """
@@ -56,11 +57,11 @@ def test_evaluate_40x5(benchmark, mode, cluster):
 
 
 @pytest.mark.parametrize("n", [2, NOOP_TASKS + 2])
-@pytest.mark.parametrize("mode", ["serial", "serial_journal", "workers2", "dask2"])
+@pytest.mark.parametrize("mode", ["serial", "serial_journal", "workers2", "dask2", "dask2_chunk8"])
 def test_task_overhead(benchmark, mode, n, cluster, tmp_path):
     tasks = list(range(1, n + 1))
     kw = {"serial": {}, "serial_journal": {"journal": tmp_path / "j.jsonl"}, "workers2": {"workers": 2},
-          "dask2": {"scheduler": cluster[0]}}[mode]
+          "dask2": {"scheduler": cluster[0]}, "dask2_chunk8": {"scheduler": cluster[0], "chunksize": 8}}[mode]
     # ``max(0, task)``: a no-op task whose function every worker can import (a builtin)
     out = benchmark.pedantic(lambda: run_tasks(max, tasks, shared=0, **kw), rounds=3, iterations=1)
     assert out == tasks

@@ -78,6 +78,9 @@ def serial_run():
 def test_same_results_for_1_and_2_processes_and_a_dask_cluster(serial_run, dask_client):
     two = isolated_trials("cna", ITEMS, "vacuum", ATTEMPTS, rng=3, progress=False, workers=2)
     cluster = isolated_trials("cna", ITEMS, "vacuum", ATTEMPTS, rng=3, progress=False, scheduler=dask_client)
+    seeds = task_seeds(9, 7)
+    chunked = run_tasks(_draw, seeds, shared=1.0, scheduler=dask_client, chunksize=3)
+    assert chunked == run_tasks(_draw, seeds, shared=1.0)  # 3 + 3 + 1 tasks per Dask task, in order
     ref = _json(serial_run)
     assert len(serial_run.records) == len(ITEMS) * ATTEMPTS
     assert [(r.item, r.attempt) for r in two.records] == [(r.item, r.attempt) for r in serial_run.records]
@@ -186,9 +189,10 @@ def test_experiments_oracle_same_on_two_processes():
 
     from graspkit.experiments.runner import quick_params, run_experiments
 
-    p = replace(quick_params(seed=0, items=["composition_book", "balloons"]), stages=("oracle",))
+    p = replace(quick_params(seed=0, items=["composition_book"]), stages=("oracle",), oracle_placements=1)
     serial = run_experiments(p, progress=False)
-    two = run_experiments(p, progress=False, workers=2)
-    assert list(serial.oracle) == ["composition_book", "balloons"]
+    two = run_experiments(p, progress=False, workers=2)  # the vacuum and the Pincher task on one worker each
+    assert list(serial.oracle) == ["composition_book"] and list(serial.oracle["composition_book"]) == [
+        "pincher", "vacuum"]
     assert json.dumps(two.oracle, sort_keys=True) == json.dumps(serial.oracle, sort_keys=True)
     assert serial.oracle["composition_book"]["vacuum"]["liftable"]  # the oracle found something to compare

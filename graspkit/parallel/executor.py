@@ -49,11 +49,15 @@ def task_seeds(seed: int | np.random.SeedSequence, n: int) -> list[np.random.See
     return ss.spawn(int(n))
 
 
+def _positive_int(name: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise InvalidParameterError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
+
+
 def check_workers(workers: Any) -> int:
     """``workers`` as a positive int, or :class:`~graspkit.errors.InvalidParameterError`."""
-    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
-        raise InvalidParameterError(f"workers must be a positive integer, got {workers!r}")
-    return int(workers)
+    return _positive_int("workers", workers)
 
 
 def _init_worker(token: str, blob: bytes) -> None:
@@ -65,8 +69,8 @@ def _call_pooled(fn: Callable[[Any, Any], Any], token: str, task: Any) -> Any:
     return fn(_SHARED[token], task)
 
 
-def _call_dask(fn: Callable[[Any, Any], Any], shared: Any, task: Any) -> Any:
-    return fn(shared, task)
+def _call_dask(fn: Callable[[Any, Any], Any], shared: Any, chunk: list[Any]) -> list[Any]:
+    return [fn(shared, task) for task in chunk]
 
 
 def _identity(obj: Any) -> Any:
@@ -157,18 +161,20 @@ def _dask_client(scheduler: Any, workers: int) -> Iterator[Any]:
 
 
 def _dask(fn: Callable, shared: Any, tasks: Sequence, todo: list[int], finish: Callable, *, client: Any,
-          retries: int) -> None:
+          retries: int, chunksize: int) -> None:
     from dask.distributed import as_completed
 
     token = uuid.uuid4().hex[:12]
     name = getattr(fn, "__name__", "task")
     # ``shared`` as a task (not scattered data): a lost copy is recomputed from the graph.
     shared_f = client.submit(_identity, shared, key=f"graspkit-shared-{token}", pure=False)
-    futures = {client.submit(_call_dask, fn, shared_f, tasks[i], key=f"graspkit-{name}-{token}-{i}", pure=False,
-                             retries=retries): i for i in todo}
+    chunks = [todo[j:j + chunksize] for j in range(0, len(todo), chunksize)]
+    futures = {client.submit(_call_dask, fn, shared_f, [tasks[i] for i in c], key=f"graspkit-{name}-{token}-{c[0]}",
+                             pure=False, retries=retries): c for c in chunks}
     try:
-        for f, result in as_completed(list(futures), with_results=True):
-            finish(futures[f], result)
+        for f, results in as_completed(list(futures), with_results=True):
+            for i, result in zip(futures[f], results):
+                finish(i, result)
             f.release()
     finally:
         client.cancel([*futures, shared_f])
@@ -183,6 +189,7 @@ def run_tasks(
     workers: int = 1,
     scheduler: Any = None,
     retries: int = 2,
+    chunksize: int = 1,
     journal: Any = None,
     resume: bool = False,
     fingerprint: str = "",
@@ -212,6 +219,9 @@ def run_tasks(
     retries : int
         Dask: reruns of a task that raised.  Process pool: pool breaks in a row without progress
         that are tolerated.
+    chunksize : int
+        Dask: tasks per Dask task.  Larger chunks divide the scheduler's per-task cost; a lost
+        worker then loses its whole running chunk.
     journal : path-like, optional
         Append-only JSONL: one line per finished task, written as it finishes.
     resume : bool
@@ -245,6 +255,7 @@ def run_tasks(
     workers = check_workers(workers)
     if isinstance(retries, bool) or not isinstance(retries, (int, np.integer)) or retries < 0:
         raise InvalidParameterError(f"retries must be a non-negative integer, got {retries!r}")
+    chunks = _positive_int("chunksize", chunksize)
     tasks = list(tasks)
     n = len(tasks)
     names = [str(i) for i in range(n)] if keys is None else [str(k) for k in keys]
@@ -276,7 +287,7 @@ def run_tasks(
             return results
         if scheduler is not None:
             client = stack.enter_context(_dask_client(scheduler, workers))
-            _dask(fn, shared, tasks, todo, finish, client=client, retries=int(retries))
+            _dask(fn, shared, tasks, todo, finish, client=client, retries=int(retries), chunksize=chunks)
         elif workers > 1 and len(todo) > 1:
             _processes(fn, shared, tasks, todo, finish, workers=workers, retries=int(retries))
         else:
