@@ -1,5 +1,6 @@
 """Shared argument validators: random generators, the ``up`` vector, numeric ranges and the
-keyword router that maps flat planner keywords to their stage dataclasses.
+keyword router that maps flat planner keywords to their stage dataclasses, and the
+minimum-support rule every planner applies at its entry (:func:`support_reason`).
 
 This module sits just above :mod:`graspkit.errors` so that every layer (cloud kernels, planners,
 scene, robot) validates its arguments the same way and with the same messages.  Every check raises
@@ -16,7 +17,14 @@ import numpy as np
 
 from .errors import InvalidParameterError
 
-__all__ = ["as_rng", "check_up", "check_positive", "check_int", "check_in_range", "is_real", "route_params"]
+__all__ = ["as_rng", "check_up", "check_positive", "check_int", "check_in_range", "is_real", "route_params",
+           "support_reason", "SUPPORT_RESOLUTION"]
+
+#: Grid (m) on which :func:`support_reason` counts distinct points by default: 0.1 mm.
+SUPPORT_RESOLUTION = 1e-4
+
+# support_reason looks at a strided subset of at most this many rows first (a large cloud passes there)
+_SUPPORT_SUBSET = 4096
 
 
 def is_real(value: Any) -> bool:
@@ -181,3 +189,77 @@ def route_params(
         except TypeError as exc:
             raise InvalidParameterError(f"bad {owner} parameter for {stage}: {exc}") from None
     return out, rest
+
+
+def _distinct_cells(pts: np.ndarray, resolution: float) -> int:
+    """Number of occupied cells of a ``resolution`` grid anchored at the origin (as ``voxel_grid``)."""
+    if len(pts) < 2:
+        return len(pts)
+    return len(np.unique(np.floor(pts / resolution), axis=0))
+
+
+def support_reason(
+    points: np.ndarray,
+    *,
+    min_points: int,
+    min_extent: float = 0.0,
+    resolution: float = SUPPORT_RESOLUTION,
+    planner: str = "the planner",
+) -> str | None:
+    """Why a cloud is too small to support a grasp, or None when it is large enough.
+
+    The minimum-support rule that every planner applies at its entry: a cloud with fewer than
+    ``min_points`` distinct points, or narrower than ``min_extent``, gives an empty ``Grasps``
+    whose ``info["reason"]`` is the string returned here (too few points is a result, not an
+    error; points that are not a cloud at all raise in :func:`graspkit.cloud.types.as_points`).
+
+    Parameters
+    ----------
+    points : (N, 3) float
+        The cloud (m), already validated; non-finite rows are ignored.
+    min_points : int
+        Fewest distinct points (>= 1): points in different cells of a ``resolution`` grid anchored
+        at the origin (``floor(p / resolution)``, the voxel of
+        :func:`graspkit.cloud.filters.voxel_grid`), so repeated rows count once.
+    min_extent : float
+        Smallest allowed extent (m, >= 0): the longest side of the points' axis-aligned
+        bounding box.
+    resolution : float
+        Grid edge (m, > 0) for the distinct count; default :data:`SUPPORT_RESOLUTION` (0.1 mm).
+        A planner that voxel-filters first passes its voxel edge, so the count is the number of
+        points it will keep.
+    planner : str
+        Name used in the message (``"AGILE"``).
+
+    Returns
+    -------
+    str or None
+        A message naming the count (or extent) and the minimum, or None.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a ``min_points``, ``min_extent`` or ``resolution`` out of range.
+
+    Notes
+    -----
+    Cost: a strided subset of at most 4096 rows is counted first; a cloud that passes on the
+    subset passes (both the count and the extent only grow with more rows), so only a cloud
+    close to the minimum is counted in full (``O(N log N)``).
+    """
+    need = check_int("min_points", min_points, 1)
+    span = check_positive("min_extent", min_extent, "m", allow_zero=True)
+    res = check_positive("resolution", resolution, "m")
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    grid = f"on a {res * 1e3:g} mm grid"
+    step = max(1, -(-len(pts) // _SUPPORT_SUBSET))
+    n = _distinct_cells(pts[::step], res)
+    if n < need and step > 1:
+        n = _distinct_cells(pts, res)
+    if n < need:
+        return f"{planner} needs at least {need} distinct points ({grid}), got {n}"
+    extent = float((pts.max(axis=0) - pts.min(axis=0)).max())
+    if extent < span:
+        return f"{planner} needs a cloud at least {span * 1e3:g} mm across, got {extent * 1e3:.3g} mm"
+    return None

@@ -15,7 +15,10 @@ from .grasp import Grasps
 from .grippers import GripperSpec, VACUUM
 from .transforms import frame_from_approach, pose_from_rt
 
-__all__ = ["plan_centroid"]
+__all__ = ["plan_centroid", "MIN_POINTS", "MIN_EXTENT"]
+
+#: Fewest distinct points (0.1 mm grid) and smallest extent (m) the baseline plans on.
+MIN_POINTS, MIN_EXTENT = 3, 0.001
 
 
 def plan_centroid(
@@ -39,18 +42,31 @@ def plan_centroid(
     **params
         None are accepted: the baseline has no parameters.
 
+    Returns
+    -------
+    Grasps
+        One grasp; empty, with ``info["reason"]``, for a cloud with fewer than
+        :data:`MIN_POINTS` = 3 distinct points (on a 0.1 mm grid: repeated rows count once) or
+        less than :data:`MIN_EXTENT` = 1 mm across (no surface to place a cup on).
+
     Raises
     ------
     InvalidParameterError
         For any keyword parameter.
+    InvalidCloudError, EmptyCloudError
+        Points that are not an ``(N, 3)`` array (or hold ``inf`` or coordinates beyond the
+        sanity bound), or none finite.
     """
     if params:
         raise InvalidParameterError(f"unknown centroid parameter(s) {sorted(params)}; the centroid baseline "
                                     "takes none (valid: gripper, up, rng)")
     pts = as_points(points)
-    from ._validate import check_up
+    from ._validate import check_up, support_reason
 
     u = check_up(up)
+    reason = support_reason(pts, min_points=MIN_POINTS, min_extent=MIN_EXTENT, planner="the centroid baseline")
+    if reason is not None:
+        return Grasps.empty(reason, method="centroid", gripper=gripper.name, n_points=len(pts))
     c = pts.mean(axis=0)
     h = pts @ u
     lateral = np.linalg.norm((pts - c) - np.outer((pts - c) @ u, u), axis=1)

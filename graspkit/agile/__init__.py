@@ -25,12 +25,15 @@ from typing import Any
 import numpy as np
 
 from .._threads import LOAD_LOCK
-from ..cloud.types import PointsLike, as_cloud
+from ..cloud.types import PointsLike, as_cloud, as_points
 from ..errors import InvalidParameterError, ModelFileError
 from ..grasp import Grasps
 from ..grippers import PINCHER, GripperSpec, get_gripper
 from .classifier import AgileClassifier, AgileModel
-from .detect import AgileResult, detect
+from .candidates import Hands, hand_geometry
+from .detect import AgileResult, HandSearch, detect
+from .frames import LocalFrames
+from .handles import find_handles
 from .params import (AntipodalParams, CandidateParams, DescriptorParams, DetectParams, FrameParams,
                      HandleParams, split_params)
 
@@ -41,6 +44,10 @@ __all__ = ["plan_agile", "run_agile", "plot", "load_model", "MODEL_FILES", "Agil
 MODEL_FILES = {"pincher": ("agile_svm_pincher.npz", 0.035), "agile": ("agile_svm_agile.npz", 0.07)}
 
 _MODELS: dict[str, AgileModel] = {}
+
+#: Fewest distinct points AGILE plans on, counted on its ``voxel_size`` grid (the points it keeps),
+#: and the smallest extent (m) of the cloud.
+MIN_POINTS, MIN_EXTENT = 10, 0.001
 
 
 def load_model(gripper: str | GripperSpec = "pincher", path: str | Path | None = None) -> AgileModel:
@@ -61,6 +68,16 @@ def load_model(gripper: str | GripperSpec = "pincher", path: str | Path | None =
                     raise ModelFileError(f"the AGILE model {p} is missing; run `graspkit train agile`")
                 _MODELS[name] = AgileModel.load(p)
     return _MODELS[name]
+
+
+def _unsupported(points: np.ndarray, spec: GripperSpec, cp: CandidateParams, reason: str) -> AgileResult:
+    """The result for a cloud below the minimum support: no samples, no hands, no grasp."""
+    z3 = np.zeros((0, 3))
+    frames = LocalFrames(z3, z3, z3, z3, np.zeros((0, 2)), np.zeros(0, bool))
+    search = HandSearch(points, np.full(points.shape, np.nan), frames, Hands.empty(hand_geometry(spec, cp)),
+                        np.zeros(0, np.int64), points)
+    g = Grasps.empty(reason, method="agile", gripper=spec.name, n_points=len(points))
+    return AgileResult(search, np.zeros(0), np.zeros(0, bool), find_handles(z3, z3, z3), g)
 
 
 def run_agile(
@@ -92,10 +109,17 @@ def run_agile(
                                                                      "orientations")):
         dsp = m.descriptor
     c = as_cloud(cloud, name="points")
-    from .._validate import check_up
+    from .._validate import SUPPORT_RESOLUTION, check_up, support_reason
 
     upv = check_up(up)
-    return detect(c, spec, m, up=upv, rng=as_rng(rng), frame_params=fp, candidate_params=cp, antipodal_params=ap,
+    gen = as_rng(rng)
+    # minimum support: MIN_POINTS distinct points on the voxel grid, MIN_EXTENT across
+    pts = as_points(c, name="points", warn_units=False)
+    few = support_reason(pts, min_points=MIN_POINTS, min_extent=MIN_EXTENT, planner="AGILE",
+                         resolution=dp.voxel_size if dp.voxel_size is not None else SUPPORT_RESOLUTION)
+    if few is not None:
+        return _unsupported(pts, spec, cp, few)
+    return detect(c, spec, m, up=upv, rng=gen, frame_params=fp, candidate_params=cp, antipodal_params=ap,
                   descriptor_params=dsp, handle_params=hp, detect_params=dp)
 
 
@@ -135,7 +159,17 @@ def plan_agile(
     Grasps
         Handles first, then single hands by SVM value; x = closing, z = approach into the
         object, origin = midpoint between the fingertips, ``widths`` = enclosed extent;
-        ``meta["handle_id"]`` (-1 for single hands).  Empty with a reason when no hand passes.
+        ``meta["handle_id"]`` (-1 for single hands).  Empty with a reason when no hand passes,
+        and for a cloud below the minimum support: fewer than :data:`MIN_POINTS` = 10 distinct
+        points on the ``voxel_size`` grid (3 mm; 0.1 mm with ``voxel_size=None``; repeated
+        rows count once), or less than :data:`MIN_EXTENT` = 1 mm across.
+
+    Raises
+    ------
+    InvalidParameterError
+        An unknown parameter, a value out of range, or a gripper that is not parallel.
+    InvalidCloudError, EmptyCloudError
+        Points that are not an ``(N, 3)`` array, or none finite.
 
     References
     ----------

@@ -34,7 +34,7 @@ from ..cloud.normals import knn_normals
 from ..cloud.types import PointsLike, as_points
 from ..grasp import Grasps
 from ..grippers import GripperSpec, VACUUM, get_gripper
-from .._validate import as_rng, check_up
+from .._validate import as_rng, check_up, support_reason
 from ..transforms import pose_from_rt
 from .candidates import (comfortable_frames, default_roll_reference, near_centroid, patch_normals, score_grasps,
                          shape_centroid, thin_candidates)
@@ -42,7 +42,11 @@ from .gripper_checks import evaluate_tier, tool_geometry
 from .params import CNAParams
 from .shape import ShapeFit, downsample, extract_shape, model_normals, refit_cylinder, remove_support
 
+#: Smallest extent (m) of a cloud CNA plans on (the minimum-support rule of :func:`plan_cna`).
+MIN_EXTENT = 0.001
+
 __all__ = [
+    "MIN_EXTENT",
     "ShapeFit",
     "CNAResult",
     "downsample",
@@ -153,6 +157,10 @@ def run_cna(
         t0 = t
 
     raw = as_points(points, min_points=1)
+    # minimum support: shape_fit.min_inliers distinct points (0.1 mm grid) and 1 mm across
+    few = support_reason(raw, min_points=p.shape_fit.min_inliers, min_extent=MIN_EXTENT, planner="CNA")
+    if few is not None:
+        return _empty(few, spec, p, raw[:0], None, None, timing, len(raw))
     pts, counts = downsample(raw, p.downsample, return_counts=True)
     lap("downsample")
     if len(pts) < max(p.shape_fit.min_inliers, 3):
@@ -321,7 +329,9 @@ def plan_cna(
         ``patch_rms``, ``lip_coverage``, ``normal_deviation`` (rad), ``com_offset`` (m),
         ``thesis_score`` (``-S``), ``wall`` (index into ``WALL_NAMES``), ``tier`` (0 = within
         the Eq. 3.8 distance) and ``point_index``.  Empty with ``info["reason"]`` when no grasp
-        passes.
+        passes, and for a cloud below the minimum support: fewer than ``min_inliers`` (default
+        12) distinct points on a 0.1 mm grid (repeated rows count once), or less than
+        :data:`MIN_EXTENT` = 1 mm across.
 
     Raises
     ------

@@ -44,6 +44,9 @@ MODEL_FILES = {"pincher": ("haf_svm_pincher.npz", 0.035), "wide": ("haf_svm_wide
 
 _MODELS: dict[str, HAFModel] = {}
 
+#: Fewest distinct points (0.1 mm grid) HAF plans on; the cloud must also span one grid cell.
+MIN_POINTS = 10
+
 
 def load_model(gripper: str | GripperSpec = "pincher", path: str | Path | None = None) -> HAFModel:
     """The trained SVM for ``gripper`` (a shipped model, cached) or the model file at ``path``.
@@ -99,9 +102,15 @@ def run_haf(
             "model, features")
     m, f = _resolve(spec, model, features)
     pts = as_points(cloud, name="points")
-    from .._validate import check_up
+    from .._validate import check_up, support_reason
 
     grids = height_grids(pts, grid_p, up=check_up(up))
+    # minimum support: MIN_POINTS distinct points (0.1 mm grid), one grid cell across
+    few = support_reason(pts, min_points=MIN_POINTS, min_extent=grid_p.cell_size, planner="HAF")
+    if few is not None:
+        g = Grasps.empty(few, method="haf", gripper=spec.name, n_points=len(pts))
+        return HAFResult(grids, np.zeros(grids.shape, bool), np.full(grids.shape, np.nan),
+                         np.full(grids.shape, -np.inf), g)
     return detect(grids, m, f, spec, search_area=grid_p.search_area, params=det_p)
 
 
@@ -140,7 +149,10 @@ def plan_haf(
     Grasps
         Best first: x = closing direction of the roll, z = approach, position at the fingertip
         height; ``meta`` holds ``roll``, ``cell``, ``grasp_height``, ``svm_value``.  Empty with a
-        reason when no window scores above ``min_score``.
+        reason when no window scores above ``min_score``, and for a cloud below the minimum
+        support: fewer than :data:`MIN_POINTS` = 10 distinct points on a 0.1 mm grid (repeated
+        rows count once), or less than one grid cell (``cell_size``, 1 cm) across, which leaves
+        a single height spike that carries no shape.
     """
     return run_haf(cloud, gripper=gripper, up=up, model=model, features=features, **params).grasps
 

@@ -46,12 +46,12 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..cloud.segment import euclidean_clusters
-from ..cloud.types import Cloud, PointsLike, as_cloud
+from ..cloud.types import Cloud, PointsLike, as_cloud, as_points
 from ..errors import GraspkitError, InvalidParameterError, ModelFileError, UnknownMethodError
 from ..grasp import Grasps
 from ..grippers import GripperSpec, get_gripper
 from ..haf.params import grid_for_area
-from .._validate import as_rng, check_up
+from .._validate import as_rng, check_up, support_reason
 from .clutter_clearance import clearance_mask
 from .clutter_params import CLUTTER_PLANNERS, ClutterParams
 from .clutter_segment import Surface, extract_surfaces, heights, remove_background
@@ -60,6 +60,9 @@ __all__ = ["ClutterParams", "Surface", "ClutterResult", "remove_background", "eu
            "extract_surfaces", "clearance_mask", "plan_clutter", "run_clutter", "CLUTTER_PLANNERS"]
 
 log = logging.getLogger(__name__)
+
+#: Fewest distinct points (0.1 mm grid) and smallest extent (m) of a scene clutter mode plans on.
+MIN_POINTS, MIN_EXTENT = 10, 0.001
 
 
 @dataclass
@@ -165,6 +168,14 @@ def run_clutter(
     c = as_cloud(cloud)
     timings: dict[str, float] = {}
     skipped: dict[str, str] = {}
+    # minimum support: MIN_POINTS distinct points (0.1 mm grid), MIN_EXTENT across; none finite raises
+    few = support_reason(as_points(c, warn_units=False), min_points=MIN_POINTS, min_extent=MIN_EXTENT,
+                         planner="clutter mode")
+    if few is not None:
+        names = sorted({g.name for g in _grippers(params, spec)})
+        g = Grasps.empty(few, method="clutter", gripper=names[0] if len(names) == 1 else "mixed", n_points=len(c))
+        return ClutterResult(grasps=g, surfaces=[], foreground=np.zeros(len(c), bool), timings=timings,
+                             skipped=skipped)
     t0 = time.perf_counter()
     fg = remove_background(c, up=upv, params=params, rng=gen)
     timings["background"] = time.perf_counter() - t0
@@ -313,7 +324,16 @@ def plan_clutter(
         Best first by the clutter score; ``meta`` tags every grasp with ``source``, ``planner``,
         ``gripper``, ``surface``, ``surface_kind``, ``surface_points``, ``height`` and
         ``planner_score``; ``info`` holds ``timings``, ``skipped`` planners and the surface count.
-        Empty with a reason when nothing was found.
+        Empty with a reason when nothing was found, and for a scene below the minimum support:
+        fewer than :data:`MIN_POINTS` = 10 distinct points on a 0.1 mm grid (repeated rows
+        count once), or less than :data:`MIN_EXTENT` = 1 mm across.
+
+    Raises
+    ------
+    InvalidParameterError
+        An unknown parameter or a value out of range.
+    InvalidCloudError, EmptyCloudError
+        Points that are not an ``(N, 3)`` array, or none finite.
 
     References
     ----------
