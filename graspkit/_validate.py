@@ -24,7 +24,7 @@ __all__ = ["as_rng", "check_up", "check_positive", "check_int", "check_in_range"
 SUPPORT_RESOLUTION = 1e-4
 
 # support_reason looks at a strided subset of at most this many rows first (a large cloud passes there)
-_SUPPORT_SUBSET = 4096
+_SUPPORT_SUBSET = 1024
 
 
 def is_real(value: Any) -> bool:
@@ -191,11 +191,15 @@ def route_params(
     return out, rest
 
 
-def _distinct_cells(pts: np.ndarray, resolution: float) -> int:
-    """Number of occupied cells of a ``resolution`` grid anchored at the origin (as ``voxel_grid``)."""
-    if len(pts) < 2:
-        return len(pts)
-    return len(np.unique(np.floor(pts / resolution), axis=0))
+def _support(pts: np.ndarray, resolution: float) -> tuple[int, float]:
+    """Distinct cells of a ``resolution`` grid anchored at the origin (as ``voxel_grid``) and the extent."""
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    if not len(pts):
+        return 0, 0.0
+    q = np.floor(pts / resolution)
+    q = q[np.lexsort(q.T)]
+    distinct = 1 + int(np.count_nonzero((q[1:] != q[:-1]).any(axis=1)))
+    return distinct, float((pts.max(axis=0) - pts.min(axis=0)).max())
 
 
 def support_reason(
@@ -243,23 +247,21 @@ def support_reason(
 
     Notes
     -----
-    Cost: a strided subset of at most 4096 rows is counted first; a cloud that passes on the
-    subset passes (both the count and the extent only grow with more rows), so only a cloud
-    close to the minimum is counted in full (``O(N log N)``).
+    Cost: a strided subset of at most 1024 rows is looked at first; a cloud that passes on the
+    subset passes (both the count and the extent only grow with more rows), so the cost does not
+    grow with the cloud, and only a cloud that fails on its subset is looked at in full
+    (``O(N log N)``).
     """
     need = check_int("min_points", min_points, 1)
     span = check_positive("min_extent", min_extent, "m", allow_zero=True)
     res = check_positive("resolution", resolution, "m")
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    pts = pts[np.isfinite(pts).all(axis=1)]
-    grid = f"on a {res * 1e3:g} mm grid"
     step = max(1, -(-len(pts) // _SUPPORT_SUBSET))
-    n = _distinct_cells(pts[::step], res)
-    if n < need and step > 1:
-        n = _distinct_cells(pts, res)
+    n, extent = _support(pts[::step], res)
+    if (n < need or extent < span) and step > 1:
+        n, extent = _support(pts, res)
     if n < need:
-        return f"{planner} needs at least {need} distinct points ({grid}), got {n}"
-    extent = float((pts.max(axis=0) - pts.min(axis=0)).max())
+        return f"{planner} needs at least {need} distinct points (on a {res * 1e3:g} mm grid), got {n}"
     if extent < span:
         return f"{planner} needs a cloud at least {span * 1e3:g} mm across, got {extent * 1e3:.3g} mm"
     return None

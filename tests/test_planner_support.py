@@ -9,7 +9,7 @@ import pytest
 
 import graspkit
 from graspkit import agile, baseline, haf
-from graspkit._validate import SUPPORT_RESOLUTION, support_reason
+from graspkit._validate import _SUPPORT_SUBSET, SUPPORT_RESOLUTION, support_reason
 from graspkit.cloud.types import Cloud
 from graspkit.cna import run_cna
 from graspkit.cna.params import CNAParams
@@ -179,8 +179,8 @@ def test_support_reason_extent_is_the_longest_bounding_box_side():
 
 def test_support_reason_counts_in_full_when_the_strided_subset_is_degenerate():
     pts = np.random.default_rng(1).uniform(0, 0.1, size=(100_000, 3))
-    pts[::5] = pts[0]  # every strided row the same point
-    assert support_reason(pts, min_points=1000) is None
+    pts[::-(-len(pts) // _SUPPORT_SUBSET)] = pts[0]  # every row of the strided subset the same point
+    assert support_reason(pts, min_points=1000, min_extent=0.05) is None
     pts[:] = pts[0]
     assert "got 1" in support_reason(pts, min_points=2)
 
