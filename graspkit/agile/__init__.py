@@ -40,9 +40,6 @@ from .params import (AntipodalParams, CandidateParams, DescriptorParams, DetectP
 __all__ = ["plan_agile", "run_agile", "plot", "load_model", "MODEL_FILES", "AgileModel", "AgileClassifier", "AgileResult",
            "FrameParams", "CandidateParams", "AntipodalParams", "DescriptorParams", "HandleParams", "DetectParams"]
 
-#: Fewest finite points AGILE plans on (the normals need a neighbourhood); fewer give an empty result.
-MIN_POINTS = 10
-
 #: Shipped models by gripper name, with the opening they were trained for (m).
 MODEL_FILES = {"pincher": ("agile_svm_pincher.npz", 0.035), "agile": ("agile_svm_agile.npz", 0.07)}
 
@@ -179,10 +176,6 @@ def plan_agile(
     Thesis section 3.1.2.
     """
     c = as_cloud(cloud, name="points")
-    n_finite = int(np.isfinite(c.points).all(axis=1).sum())
-    if n_finite < MIN_POINTS:  # a valid but too small cloud: no grasp, not an error
-        return Grasps.empty(f"only {n_finite} finite point(s); AGILE needs at least {MIN_POINTS}",
-                            method="agile", gripper=get_gripper(gripper).name)
     return run_agile(c, gripper=gripper, up=up, rng=rng, model=model, **params).grasps
 
 
