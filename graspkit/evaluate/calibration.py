@@ -206,7 +206,7 @@ class CalibrationRun:
 
 def run_calibration(strategies: Sequence[tuple[str, str]] = CALIBRATION_STRATEGIES, items: Any = "all",
                     attempts: int = 10, *, rng: int = 0, noise: Any = None, obstacles: bool = False,
-                    progress: bool | None = None) -> CalibrationRun:
+                    progress: bool | None = None, workers: int = 1, scheduler: Any = None) -> CalibrationRun:
     """The isolated trials of every strategy on the same scenes, for calibration.
 
     Parameters
@@ -225,6 +225,8 @@ def run_calibration(strategies: Sequence[tuple[str, str]] = CALIBRATION_STRATEGI
     obstacles : bool
         Pass the rest of the frame as ``obstacles=``.
     progress : bool, optional
+    workers, scheduler
+        As :func:`graspkit.evaluate.isolated_trials` (the records do not depend on them).
 
     Returns
     -------
@@ -241,7 +243,8 @@ def run_calibration(strategies: Sequence[tuple[str, str]] = CALIBRATION_STRATEGI
                                  "strategies": [f"{a}+{b}" for a, b in strategies], "robot": False})
     for planner, gripper in strategies:
         run.results.append(isolated_trials(planner, items, gripper, attempts, rng=rng, noise=noise,
-                                           obstacles=obstacles, progress=progress))
+                                           obstacles=obstacles, progress=progress, workers=workers,
+                                           scheduler=scheduler))
     return run
 
 

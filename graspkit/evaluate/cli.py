@@ -5,6 +5,11 @@ Examples
 ``graspkit evaluate --planner cna --gripper vacuum --items all --attempts 10 --out results/``
 ``graspkit evaluate --planner cna,cna --gripper vacuum,pincher --items compatible --quick``
 ``graspkit evaluate --calibration --items all --attempts 12 --out docs/robust``
+``graspkit evaluate --items all --attempts 5 --workers 2 --out results/`` (two local processes)
+``graspkit evaluate --items all --attempts 10 --scheduler tcp://host:8786 --out results/ --resume``
+
+Each attempt's record is appended to ``OUT/trials_<planner>_<gripper>.jsonl`` the moment it
+finishes; ``--resume`` reruns only the attempts missing from it.
 """
 
 from __future__ import annotations
@@ -40,7 +45,8 @@ def _cmd_calibration(args: argparse.Namespace) -> int:
     noise = ImprecisionParams(position_error_m=args.position_error_cm / 100, angle_error_deg=angle)
     t0 = time.perf_counter()
     run = run_calibration(strategies, args.items, args.attempts, rng=args.seed, noise=noise, **_obstacle_kw(args),
-                          progress=None if not args.no_progress else False)
+                          progress=None if not args.no_progress else False, workers=args.workers,
+                          scheduler=args.scheduler)
     obstacles = run.config["obstacles"]
     out = args.out or "docs/robust"
     cmd = (f"graspkit evaluate --calibration --items {args.items} --attempts {args.attempts} --seed {args.seed}"
@@ -75,12 +81,15 @@ def _pairs(planner: str, gripper: str) -> list[tuple[str, str]]:
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from ..errors import InvalidParameterError
-    from .reports import results_markdown, write_report
+    from .reports import _slug, results_markdown, write_report
     from .trials import ImprecisionParams, isolated_trials, resolve_items
 
     if args.calibration:
         return _cmd_calibration(args)
+    out = args.out or "graspkit_evaluation"
     pairs = _pairs(args.planner or "cna", args.gripper or "vacuum")
     params: dict[str, Any] = {}
     for item in args.param or ():
@@ -104,14 +113,16 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             quick = [n for n in QUICK_ITEMS if n in names] if args.items.strip().lower() == "all" else []
             items = (quick or names)[:3]
             n_attempts = min(attempts, 2)
+        journal = Path(out) / f"trials_{_slug(planner)}_{_slug(gripper)}.jsonl"
         res = isolated_trials(planner, items, gripper, n_attempts, rng=args.seed, robot=True if args.robot else None,
                               noise=noise, planner_params=params, **_obstacle_kw(args),
-                              progress=None if not args.no_progress else False)
+                              progress=None if not args.no_progress else False, workers=args.workers,
+                              scheduler=args.scheduler, journal=journal, resume=args.resume)
         results.append(res)
     wall = time.perf_counter() - t0
-    paths = write_report(results, args.out or "graspkit_evaluation", figures=not args.no_figures)
+    paths = write_report(results, out, figures=not args.no_figures)
     print(results_markdown(results), end="")
-    print(f"\nwall time {wall:.1f} s; written to {args.out}:")
+    print(f"\nwall time {wall:.1f} s; written to {out}:")
     for name, p in paths.items():
         print(f"  {name}: {p}")
     return 0
@@ -144,6 +155,12 @@ def register(subparsers: Any) -> None:
                    help="calibration of p_success: every planner (cna+vacuum, cna+pincher, haf+pincher, agile+pincher, "
                         "centroid+vacuum) on --items, no reachability filter; writes calibration.png/.md/.json")
     p.add_argument("--param", action="append", metavar="NAME=VALUE", help="planner parameter")
+    p.add_argument("--workers", type=int, default=1,
+                   help="local worker processes (default 1: this process); with --scheduler local, the cluster size")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run the attempts on a Dask cluster: 'tcp://host:8786' or 'local' (needs graspkit[distributed])")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the attempts already in OUT/trials_<planner>_<gripper>.jsonl and run the rest")
     p.add_argument("--no-figures", action="store_true")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=_cmd_evaluate)
