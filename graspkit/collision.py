@@ -424,7 +424,8 @@ def swept_collisions(
 
 def candidate_pairs(poses: np.ndarray, half_w: np.ndarray, gripper: GripperSpec, index: ObstacleIndex,
                     params: SweepParams, *, grow: float = 0.0, whole: bool = False, block: int = 64,
-                    return_local: bool = False, depth: float | None = None) -> tuple[np.ndarray, ...]:
+                    return_local: bool = False, depth: float | None = None,
+                    room: tuple[float, float] | None = None) -> tuple[np.ndarray, ...]:
     """(pose, point) index pairs of the points that may lie in the swept tool grown by ``grow``.
 
     Parameters
@@ -447,6 +448,10 @@ def candidate_pairs(poses: np.ndarray, half_w: np.ndarray, gripper: GripperSpec,
         Also return the points' tool-frame coordinates.
     depth : float, optional
         With ``whole``: keep only points less than ``depth + grow`` behind the contact.
+    room : (float, float), optional
+        Without ``whole``: a point at distance ``s`` from the tool centre point needs only
+        ``min(grow, a + b s)`` of growth (a rotation error moves far tool points more than near
+        ones); ``grow`` stays the bound of the whole tool.
 
     Returns
     -------
@@ -468,7 +473,11 @@ def candidate_pairs(poses: np.ndarray, half_w: np.ndarray, gripper: GripperSpec,
         x, y, z = frame_coordinates(poses[blk], index.centres)
         bi, ci = np.nonzero((z <= zmax) & (z >= zmin) & (x * x + y * y <= rmax2))
         if not whole:
-            near = tool_part_codes(x[bi, ci], y[bi, ci], z[bi, ci], half_w[bi + a], gripper, params, g_cell)
+            cx, cy, cz = x[bi, ci], y[bi, ci], z[bi, ci]
+            gc = g_cell if room is None else np.minimum(
+                grow, room[0] + room[1] * (np.sqrt(cx * cx + cy * cy + cz * cz) + index.half_diagonal)
+            ) + index.half_diagonal
+            near = tool_part_codes(cx, cy, cz, half_w[bi + a], gripper, params, gc)
             bi, ci = bi[near > 0], ci[near > 0]
         pi, qi = index.expand(bi + a, ci)
         for s in range(0, len(pi), _BLOCK_PAIRS):  # exact test of the points, in bounded blocks
@@ -478,7 +487,9 @@ def candidate_pairs(poses: np.ndarray, half_w: np.ndarray, gripper: GripperSpec,
                 zx, zn, r2 = _bounds(gripper, half_w, params, grow)
                 keep = (pz <= zx) & (pz >= max(zn, z_floor)) & (px * px + py * py <= r2)
             else:
-                keep = tool_part_codes(px, py, pz, half_w[ps], gripper, params, grow) > 0
+                gp = grow if room is None else np.minimum(
+                    grow, room[0] + room[1] * np.sqrt(px * px + py * py + pz * pz))
+                keep = tool_part_codes(px, py, pz, half_w[ps], gripper, params, gp) > 0
             pose_out.append(ps[keep])
             pt_out.append(qs[keep])
             if return_local:

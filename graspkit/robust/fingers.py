@@ -7,6 +7,8 @@ ten Pas and Platt (antipodal hands on point clouds); Mahler et al., "Dex-Net 2.0
 
 from __future__ import annotations
 
+from typing import Iterator
+
 import numpy as np
 
 from ..collision import (ObstacleIndex, SweepParams, Walls, candidate_pairs, swept_collisions,
@@ -61,6 +63,57 @@ def _patch_normals(n_idx: np.ndarray, loc: np.ndarray, sel: np.ndarray, size: in
     return np.where((cnt >= 3)[:, None], n, np.array([1.0, 0.0, 0.0])), cnt
 
 
+_CHUNK = 8192  # pairs per (pairs x K) block: three (8192, 16) float64 tables stay in the cache
+
+
+def _perturbed_local(q: np.ndarray, pi: np.ndarray, b: np.ndarray, dR: np.ndarray
+                     ) -> Iterator[tuple[slice, np.ndarray, np.ndarray, np.ndarray]]:
+    """Blocks of the pairs' points in every perturbed tool frame: ``(rows, x, y, z)``, each ``(n, K)``.
+
+    The point ``q`` of a pair (nominal tool frame) is at ``(q - b_k) dR_k`` in the frame of the
+    ``k``-th perturbed pose: one matrix product ``q A - C`` with ``A`` the K rotations side by side."""
+    K = len(dR)
+    A = dR.transpose(1, 2, 0).reshape(3, 3 * K)  # A[j, i K + k] = dR[k, j, i]
+    C = np.einsum("kmj,kji->mik", b, dR).reshape(b.shape[1], 3 * K)
+    for a in range(0, len(q), _CHUNK):
+        rows = slice(a, min(a + _CHUNK, len(q)))
+        L = q[rows] @ A
+        L -= C[pi[rows]]
+        yield rows, L[:, :K], L[:, K:2 * K], L[:, 2 * K:]
+
+
+def _clear(poses: np.ndarray, half_w: np.ndarray, index: ObstacleIndex, g: GripperSpec, b: np.ndarray,
+           dR: np.ndarray, sweep: SweepParams, grow: float, t_max: float, chord: float, clear: np.ndarray) -> None:
+    """Clear ``clear[m K + k]`` where the ``k``-th perturbed swept tool of grasp ``m`` meets a point.
+
+    The candidates come from the tool grown by each point's own displacement bound; the K poses are
+    then tested on the same candidates.  Pairs in front of the palm can only meet a finger: they get
+    the finger box alone."""
+    K = len(dR)
+    c = max(1.0 - chord, 1e-6)
+    pi, _, *xyz = candidate_pairs(poses, half_w, g, index, sweep, grow=grow, return_local=True,
+                                  room=(t_max / c + 1e-4, chord / c))
+    if not len(pi):
+        return
+    q = np.stack(xyz, axis=-1)
+    hw = half_w[pi]
+    m, head = sweep.margin, g.head_length
+    fingers_only = (not g.is_suction) & (q[:, 2] - _pair_grow(q, t_max, chord) > -head + m)
+    x_in, y_out = hw[:, None], g.finger_depth / 2 + m
+    x_out = x_in + g.finger_thickness + m
+    z_top, z_bot = m - sweep.tip_tolerance, -head - sweep.approach_distance - m
+    hits = []
+    for rows, x, y, z in _perturbed_local(q, pi, b, dR):
+        ax = np.abs(x)
+        h = (ax >= x_in[rows]) & (ax <= x_out[rows]) & (np.abs(y) <= y_out) & (z <= z_top) & (z >= z_bot)
+        rest = ~fingers_only[rows]
+        if rest.any():
+            h[rest] = tool_part_codes(x[rest], y[rest], z[rest], hw[rows][rest, None], g, sweep, 0.0) > 0
+        r, k = np.nonzero(h)
+        hits.append(pi[rows][r] * K + k)
+    clear[np.concatenate(hits)] = False
+
+
 def parallel_success(poses: np.ndarray, half_w: np.ndarray, item: ObstacleIndex, obstacles: ObstacleIndex | None,
                       g: GripperSpec, dp: np.ndarray, dR: np.ndarray, p: RobustParams, sweep: SweepParams,
                       walls: Walls | None) -> dict[str, np.ndarray]:
@@ -70,40 +123,30 @@ def parallel_success(poses: np.ndarray, half_w: np.ndarray, item: ObstacleIndex,
     b = np.einsum("mji,kj->kmi", poses[:, :3, :3], dp)  # (K, M, 3): each translation error in each nominal frame
     clear = np.ones(M * K, dtype=bool)
     for index in (item, obstacles):
-        if index is None:
-            continue
-        pi, _, *xyz = candidate_pairs(poses, half_w, g, index, sweep, grow=grow, return_local=True)
-        q = np.stack(xyz, axis=-1)
-        near = tool_part_codes(q[:, 0], q[:, 1], q[:, 2], half_w[pi], g, sweep, _pair_grow(q, t_max, chord)) > 0
-        pi, q = pi[near], q[near]
-        if not len(pi):
-            continue
-        hw = half_w[pi]
-        for k in range(K):  # one perturbation at a time: memory stays (n, 3)
-            loc = (q - b[k][pi]) @ dR[k]
-            hit = tool_part_codes(loc[:, 0], loc[:, 1], loc[:, 2], hw, g, sweep, 0.0) > 0
-            clear[pi[hit] * K + k] = False
+        if index is not None:
+            _clear(poses, half_w, index, g, b, dR, sweep, grow, t_max, chord, clear)
     if walls is not None:
         pert = perturbed_poses(poses, dp, dR)
         clear &= ~swept_collisions(pert, g, None, widths=np.repeat(2 * half_w, K), walls=walls, params=sweep).hit
-    # contacts in the closing region
+    # contacts in the closing region: a point there at some pose is within t + chord r_c of the region,
+    # r_c the distance of the region's farthest corner from the tool centre point
     depth = min(p.contact_depth, g.finger_length)
-    pi, qi, *xyz = candidate_pairs(poses, half_w, g, item, sweep, grow=grow, whole=True, return_local=True,
+    r_c = float(np.sqrt(float(half_w.max(initial=0.0)) ** 2 + (g.finger_depth / 2) ** 2 + depth ** 2))
+    g_c = min(grow, t_max + chord * r_c + 1e-4)
+    pi, qi, *xyz = candidate_pairs(poses, half_w, g, item, sweep, grow=g_c, whole=True, return_local=True,
                                    depth=depth)
     q0 = np.stack(xyz, axis=-1)
-    room = _pair_grow(q0, t_max, chord)
+    room = np.minimum(_pair_grow(q0, t_max, chord), g_c)
     near = ((np.abs(q0[:, 0]) < half_w[pi] + room) & (np.abs(q0[:, 1]) <= g.finger_depth / 2 + room)
             & (q0[:, 2] <= room) & (q0[:, 2] >= -depth - room))  # only the points that may be in the contact band
     pi, q0 = pi[near], q0[near]
     hw = half_w[pi]
-    fis, los = [np.zeros(0, np.intp)], [np.zeros((0, 3))]
-    for k in range(K):  # one perturbation at a time; keep the entries in the closing region
-        lk = (q0 - b[k][pi]) @ dR[k]
-        inreg = ((np.abs(lk[:, 0]) < hw) & (np.abs(lk[:, 1]) <= g.finger_depth / 2)
-                 & (lk[:, 2] <= 0) & (lk[:, 2] >= -depth))
-        fis.append(pi[inreg] * K + k)
-        los.append(lk[inreg])
-    fi, lo = np.concatenate(fis), np.concatenate(los)
+    inreg = np.zeros((len(pi), K), dtype=bool)
+    for rows, x, y, z in _perturbed_local(q0, pi, b, dR):
+        inreg[rows] = ((np.abs(x) < hw[rows, None]) & (np.abs(y) <= g.finger_depth / 2) & (z <= 0) & (z >= -depth))
+    kk, r = np.nonzero(inreg.T)  # perturbation-major, then pair order
+    fi = pi[r] * K + kk
+    lo = np.einsum("nj,nji->ni", q0[r] - b[kk, pi[r]], dR[kk])
     n_in = np.bincount(fi, minlength=M * K)
     xmin = np.full(M * K, np.inf)
     xmax = np.full(M * K, -np.inf)
