@@ -11,8 +11,8 @@ from typing import Iterator
 
 import numpy as np
 
-from ..collision import (ObstacleIndex, SweepParams, Walls, candidate_pairs, swept_collisions,
-                         tool_part_codes)
+from ..collision import (ObstacleIndex, SweepParams, Walls, candidate_pairs, frame_coordinates, local_pairs,
+                         swept_collisions, tool_part_codes)
 from ..grippers import GripperSpec
 from .params import RobustParams
 
@@ -82,6 +82,36 @@ def _perturbed_local(q: np.ndarray, pi: np.ndarray, b: np.ndarray, dR: np.ndarra
         yield rows, L[:, :K], L[:, K:2 * K], L[:, 2 * K:]
 
 
+def _band_pairs(poses: np.ndarray, half_w: np.ndarray, g: GripperSpec, index: ObstacleIndex, depth: float,
+                grow: float) -> tuple[np.ndarray, np.ndarray]:
+    """(pose, point) pairs within ``grow`` of the closing region's box (``|x| < w/2``, ``|y| <=
+    finger_depth/2``, ``-depth <= z <= 0``): pose indices ``(n,)`` and tool-frame points ``(n, 3)``.
+
+    Cells are tested first against the box grown by their half diagonal."""
+    if not len(index) or not len(poses):
+        return np.zeros(0, np.intp), np.zeros((0, 3))
+    fd2 = g.finger_depth / 2
+    pis, qs = [], []
+    for a in range(0, len(poses), 64):
+        blk = slice(a, min(a + 64, len(poses)))
+        x, y, z = frame_coordinates(poses[blk], index.centres)
+        gc = grow + index.half_diagonal
+        bi, ci = np.nonzero((np.abs(x) < half_w[blk, None] + gc) & (np.abs(y) <= fd2 + gc) & (z <= gc)
+                            & (z >= -depth - gc))
+        pi, qi = index.expand(bi + a, ci)
+        px, py, pz = local_pairs(poses, pi, index.points[qi])
+        keep = (np.abs(px) < half_w[pi] + grow) & (np.abs(py) <= fd2 + grow) & (pz <= grow) & (pz >= -depth - grow)
+        pis.append(pi[keep])
+        qs.append(np.stack([px[keep], py[keep], pz[keep]], axis=-1))
+    return np.concatenate(pis), np.concatenate(qs)
+
+
+def _group_reduce(ufunc: np.ufunc, vals: np.ndarray, pose_rows: np.ndarray, out: np.ndarray) -> None:
+    """Fold the rows of ``vals`` (n, K) into ``out[pose]`` (M, K) with ``ufunc``; ``pose_rows`` sorted."""
+    starts = np.flatnonzero(np.r_[True, pose_rows[1:] != pose_rows[:-1]])
+    ufunc.at(out, pose_rows[starts], ufunc.reduceat(vals, starts, axis=0))
+
+
 def _clear(poses: np.ndarray, half_w: np.ndarray, index: ObstacleIndex, g: GripperSpec, b: np.ndarray,
            dR: np.ndarray, sweep: SweepParams, grow: float, t_max: float, chord: float, clear: np.ndarray) -> None:
     """Clear ``clear[m K + k]`` where the ``k``-th perturbed swept tool of grasp ``m`` meets a point.
@@ -133,29 +163,41 @@ def parallel_success(poses: np.ndarray, half_w: np.ndarray, item: ObstacleIndex,
     depth = min(p.contact_depth, g.finger_length)
     r_c = float(np.sqrt(float(half_w.max(initial=0.0)) ** 2 + (g.finger_depth / 2) ** 2 + depth ** 2))
     g_c = min(grow, t_max + chord * r_c + 1e-4)
-    pi, qi, *xyz = candidate_pairs(poses, half_w, g, item, sweep, grow=g_c, whole=True, return_local=True,
-                                   depth=depth)
-    q0 = np.stack(xyz, axis=-1)
+    pi, q0 = _band_pairs(poses, half_w, g, item, depth, g_c)
     room = np.minimum(_pair_grow(q0, t_max, chord), g_c)
     near = ((np.abs(q0[:, 0]) < half_w[pi] + room) & (np.abs(q0[:, 1]) <= g.finger_depth / 2 + room)
             & (q0[:, 2] <= room) & (q0[:, 2] >= -depth - room))  # only the points that may be in the contact band
     pi, q0 = pi[near], q0[near]
     hw = half_w[pi]
-    inreg = np.zeros((len(pi), K), dtype=bool)
-    for rows, x, y, z in _perturbed_local(q0, pi, b, dR):
-        inreg[rows] = ((np.abs(x) < hw[rows, None]) & (np.abs(y) <= g.finger_depth / 2) & (z <= 0) & (z >= -depth))
-    kk, r = np.nonzero(inreg.T)  # perturbation-major, then pair order
+    fd2 = g.finger_depth / 2
+
+    def blocks() -> Iterator[tuple[slice, np.ndarray, np.ndarray]]:
+        for rows, x, y, z in _perturbed_local(q0, pi, b, dR):
+            yield rows, x, (np.abs(x) < hw[rows, None]) & (np.abs(y) <= fd2) & (z <= 0) & (z >= -depth)
+
+    # pass 1: per (grasp, pose) the count and the x extent of the points in the closing region
+    n_in = np.zeros((M, K), dtype=np.intp)
+    xmin = np.full((M, K), np.inf)
+    xmax = np.full((M, K), -np.inf)
+    for rows, x, inreg in blocks():
+        _group_reduce(np.add, inreg.astype(np.intp), pi[rows], n_in)
+        _group_reduce(np.minimum, np.where(inreg, x, np.inf), pi[rows], xmin)
+        _group_reduce(np.maximum, np.where(inreg, x, -np.inf), pi[rows], xmax)
+    # pass 2: only the entries of the two contact patches (within pad_depth of the extremes)
+    picks = []
+    for rows, x, inreg in blocks():
+        lft = inreg & (x <= xmin[pi[rows]] + p.pad_depth)
+        rgt = inreg & (x >= xmax[pi[rows]] - p.pad_depth)
+        r, k = np.nonzero(lft | rgt)
+        picks.append(np.stack([r + rows.start, k, lft[r, k], rgt[r, k]]))
+    r, kk, lf, rf = np.concatenate(picks, axis=1) if picks else np.zeros((4, 0), np.intp)
+    o = np.lexsort((r, kk))  # perturbation-major, then pair order
+    r, kk, lf, rf = r[o], kk[o], lf[o].astype(bool), rf[o].astype(bool)
     fi = pi[r] * K + kk
     lo = np.einsum("nj,nji->ni", q0[r] - b[kk, pi[r]], dR[kk])
-    n_in = np.bincount(fi, minlength=M * K)
-    xmin = np.full(M * K, np.inf)
-    xmax = np.full(M * K, -np.inf)
-    np.minimum.at(xmin, fi, lo[:, 0])
-    np.maximum.at(xmax, fi, lo[:, 0])
-    left = lo[:, 0] <= xmin[fi] + p.pad_depth
-    right = lo[:, 0] >= xmax[fi] - p.pad_depth
-    nl, cl = _patch_normals(fi, lo, left, M * K)
-    nr, cr = _patch_normals(fi, lo, right, M * K)
+    n_in, xmin, xmax = n_in.reshape(-1), xmin.reshape(-1), xmax.reshape(-1)
+    nl, cl = _patch_normals(fi, lo, lf, M * K)
+    nr, cr = _patch_normals(fi, lo, rf, M * K)
     cos_cone = np.cos(np.arctan(p.finger_friction))
     width = xmax - xmin
     grip = ((n_in >= p.min_contact_points) & (cl >= 1) & (cr >= 1) & (width >= g.min_opening)
