@@ -291,12 +291,16 @@ def _bounds(g: GripperSpec, half_w: np.ndarray, p: SweepParams, grow: float) -> 
 
 
 def local_pairs(poses: np.ndarray, pose_i: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, ...]:
-    """x, y, z of ``pts[n]`` in the frame of ``poses[pose_i[n]]``, for (n,) pairs."""
-    R9 = poses[:, :3, :3].reshape(-1, 9)
-    off = np.einsum("bj,bji->bi", poses[:, :3, 3], poses[:, :3, :3])
-    G = R9[pose_i]
-    O = off[pose_i]
-    return tuple(pts[:, 0] * G[:, i] + pts[:, 1] * G[:, 3 + i] + pts[:, 2] * G[:, 6 + i] - O[:, i] for i in range(3))
+    """x, y, z of ``pts[n]`` in the frame of ``poses[pose_i[n]]``, for (n,) pairs.
+
+    Each rotation entry is gathered from its own contiguous (M,) column, and the points are read
+    column by column: one-dimensional gathers, no (n, 9) table."""
+    R = poses[:, :3, :3]
+    off = np.einsum("bj,bji->ib", poses[:, :3, 3], R)  # (3, M)
+    cols = np.ascontiguousarray(R.transpose(1, 2, 0).reshape(9, -1))  # cols[3 j + i] = R[:, j, i]
+    px, py, pz = (np.ascontiguousarray(pts[:, j]) for j in range(3))
+    return tuple(px * cols[i][pose_i] + py * cols[3 + i][pose_i] + pz * cols[6 + i][pose_i] - off[i][pose_i]
+                 for i in range(3))
 
 
 def _edge_samples(g: GripperSpec, p: SweepParams) -> tuple[np.ndarray, np.ndarray]:
