@@ -63,7 +63,7 @@ def _patch_normals(n_idx: np.ndarray, loc: np.ndarray, sel: np.ndarray, size: in
     return np.where((cnt >= 3)[:, None], n, np.array([1.0, 0.0, 0.0])), cnt
 
 
-_CHUNK = 8192  # pairs per (pairs x K) block: three (8192, 16) float64 tables stay in the cache
+_CHUNK = 2048  # pairs per (pairs x K) block: the (2048, 3 K) float64 table stays in the cache
 
 
 def _perturbed_local(q: np.ndarray, pi: np.ndarray, b: np.ndarray, dR: np.ndarray
@@ -71,12 +71,14 @@ def _perturbed_local(q: np.ndarray, pi: np.ndarray, b: np.ndarray, dR: np.ndarra
     """Blocks of the pairs' points in every perturbed tool frame: ``(rows, x, y, z)``, each ``(n, K)``.
 
     The point ``q`` of a pair (nominal tool frame) is at ``(q - b_k) dR_k`` in the frame of the
-    ``k``-th perturbed pose: one matrix product ``q A - C`` with ``A`` the K rotations side by side."""
-    K = len(dR)
+    ``k``-th perturbed pose: one matrix product ``q A - C`` with ``A`` the K rotations side by side.
+    ``pi`` is sorted, and a block holds whole grasps (it ends where a grasp's rows start)."""
+    K, n = len(dR), len(q)
     A = dR.transpose(1, 2, 0).reshape(3, 3 * K)  # A[j, i K + k] = dR[k, j, i]
     C = np.einsum("kmj,kji->mik", b, dR).reshape(b.shape[1], 3 * K)
-    for a in range(0, len(q), _CHUNK):
-        rows = slice(a, min(a + _CHUNK, len(q)))
+    edges = np.unique(np.r_[0, np.searchsorted(pi, pi[np.arange(_CHUNK, n, _CHUNK)]), n])
+    for a, e in zip(edges[:-1], edges[1:]):
+        rows = slice(int(a), int(e))
         L = q[rows] @ A
         L -= C[pi[rows]]
         yield rows, L[:, :K], L[:, K:2 * K], L[:, 2 * K:]
@@ -104,12 +106,6 @@ def _band_pairs(poses: np.ndarray, half_w: np.ndarray, g: GripperSpec, index: Ob
         pis.append(pi[keep])
         qs.append(np.stack([px[keep], py[keep], pz[keep]], axis=-1))
     return np.concatenate(pis), np.concatenate(qs)
-
-
-def _group_reduce(ufunc: np.ufunc, vals: np.ndarray, pose_rows: np.ndarray, out: np.ndarray) -> None:
-    """Fold the rows of ``vals`` (n, K) into ``out[pose]`` (M, K) with ``ufunc``; ``pose_rows`` sorted."""
-    starts = np.flatnonzero(np.r_[True, pose_rows[1:] != pose_rows[:-1]])
-    ufunc.at(out, pose_rows[starts], ufunc.reduceat(vals, starts, axis=0))
 
 
 def _clear(poses: np.ndarray, half_w: np.ndarray, index: ObstacleIndex, g: GripperSpec, b: np.ndarray,
@@ -171,23 +167,23 @@ def parallel_success(poses: np.ndarray, half_w: np.ndarray, item: ObstacleIndex,
     hw = half_w[pi]
     fd2 = g.finger_depth / 2
 
-    def blocks() -> Iterator[tuple[slice, np.ndarray, np.ndarray]]:
-        for rows, x, y, z in _perturbed_local(q0, pi, b, dR):
-            yield rows, x, (np.abs(x) < hw[rows, None]) & (np.abs(y) <= fd2) & (z <= 0) & (z >= -depth)
-
-    # pass 1: per (grasp, pose) the count and the x extent of the points in the closing region
+    # one pass over blocks of whole grasps: per (grasp, pose) the count and the x extent of the points
+    # in the closing region, then the entries of its two contact patches (within pad_depth of the extremes)
     n_in = np.zeros((M, K), dtype=np.intp)
     xmin = np.full((M, K), np.inf)
     xmax = np.full((M, K), -np.inf)
-    for rows, x, inreg in blocks():
-        _group_reduce(np.add, inreg.astype(np.intp), pi[rows], n_in)
-        _group_reduce(np.minimum, np.where(inreg, x, np.inf), pi[rows], xmin)
-        _group_reduce(np.maximum, np.where(inreg, x, -np.inf), pi[rows], xmax)
-    # pass 2: only the entries of the two contact patches (within pad_depth of the extremes)
     picks = []
-    for rows, x, inreg in blocks():
-        lft = inreg & (x <= xmin[pi[rows]] + p.pad_depth)
-        rgt = inreg & (x >= xmax[pi[rows]] - p.pad_depth)
+    for rows, x, y, z in _perturbed_local(q0, pi, b, dR):
+        inreg = (np.abs(x) < hw[rows, None]) & (np.abs(y) <= fd2) & (z <= 0) & (z >= -depth)
+        pr = pi[rows]
+        st = np.flatnonzero(np.r_[True, pr[1:] != pr[:-1]])
+        run = np.diff(np.r_[st, len(pr)])
+        n_in[pr[st]] = np.add.reduceat(inreg.astype(np.intp), st, axis=0)
+        lo_x = np.minimum.reduceat(np.where(inreg, x, np.inf), st, axis=0)
+        hi_x = np.maximum.reduceat(np.where(inreg, x, -np.inf), st, axis=0)
+        xmin[pr[st]], xmax[pr[st]] = lo_x, hi_x
+        lft = inreg & (x <= np.repeat(lo_x + p.pad_depth, run, axis=0))
+        rgt = inreg & (x >= np.repeat(hi_x - p.pad_depth, run, axis=0))
         r, k = np.nonzero(lft | rgt)
         picks.append(np.stack([r + rows.start, k, lft[r, k], rgt[r, k]]))
     r, kk, lf, rf = np.concatenate(picks, axis=1) if picks else np.zeros((4, 0), np.intp)
