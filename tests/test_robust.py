@@ -180,3 +180,33 @@ def test_rank_robust_drops_wall_hits_sorts_and_keeps_nominal_order_on_request():
         p_success(poses, pts, VACUUM, mass=-1.0)
     with pytest.raises(InvalidParameterError, match="RobustParams.density"):
         RobustParams(density=0.0)
+
+
+def test_two_finger_clearance_matches_brute_force_sweep_of_every_perturbed_pose():
+    """The prefiltered clearance (per-point displacement bounds, K poses on shared candidates) equals
+    sweeping each of the M x K perturbed poses against every point, for the item and the obstacles."""
+    from graspkit.cloud.filters import voxel_downsample
+    from graspkit.collision import ObstacleIndex, swept_collisions
+    from graspkit.robust.fingers import perturbed_poses
+
+    rng = np.random.default_rng(3)
+    n = 6000
+    bar = np.c_[rng.uniform(-0.005, 0.005, n), rng.uniform(-0.1, 0.1, n), rng.uniform(0.0, 0.05, n)]
+    # a post beside the bar, up to the palm and the wrist of tilted grasps
+    post = np.c_[np.full(800, 0.06), rng.uniform(-0.02, 0.02, 800), rng.uniform(0.0, 0.6, 800)]
+    M = 40
+    _, tilt = perturbations((0.0, 6.0), M, rng=4)  # top-down grasps tilted by a few degrees
+    poses = pose_from_rt(DOWN @ tilt, np.c_[rng.normal(0, 0.004, M), rng.uniform(-0.05, 0.05, M), np.full(M, 0.03)])
+    widths = rng.uniform(0.028, PINCHER.max_opening, M)
+    params = RobustParams()
+    res = p_success(poses, bar, PINCHER, widths=widths, obstacles=post, imprecision=(0.01, 2.0), rng=5,
+                    params=params)
+    dp, dR = perturbations((0.01, 2.0), 16, rng=5)
+    pert = perturbed_poses(poses, dp, dR)
+    seg = voxel_downsample(bar, params.voxel)
+    hit = np.zeros(M * 16, dtype=bool)
+    for pts in (seg, post):
+        hit |= swept_collisions(pert, PINCHER, ObstacleIndex(pts, 1.0), widths=np.repeat(widths, 16)).hit
+    ref = (~hit).reshape(M, 16).mean(axis=1)
+    assert 0.1 < ref.mean() < 0.9  # some poses collide, some clear
+    np.testing.assert_array_equal(res["clear"], ref)
