@@ -8,10 +8,14 @@
   against 20,000 points of a tote's floor and walls (the goal: a few ms), with the obstacles indexed
   once (``indexed``) and from the raw points.
 
-Run with ``pytest benchmarks/bench_robust.py``.
+Run with ``pytest benchmarks/bench_robust.py``.  ``python benchmarks/bench_robust.py`` prints, per case,
+the median wall time and the median CPU time of the process (``time.process_time``) over 9 runs: on a
+shared machine the CPU time of these single-threaded kernels is the steadier figure.
 """
 
 from __future__ import annotations
+
+import time
 
 import numpy as np
 import pytest
@@ -104,3 +108,26 @@ def test_sweep_tote_raw(benchmark, scenes):
     benchmark.name = "sweep, tote: 200 wide grasps, 20k points, index built in the call"
     res = benchmark(swept_collisions, scenes["tilted"], WIDE_PARALLEL, scenes["tote"])
     assert 0 < res.hit.sum() < M
+
+
+def _cases(s):
+    index = ObstacleIndex(s["tote"])
+    return {
+        "suction, book": lambda: p_success(s["suction"], s["book"], VACUUM, rng=0),
+        "pincher, bar": lambda: p_success(s["pinch"], s["bar"], PINCHER, rng=0),
+        "soft pinch, cloth": lambda: soft_pinch(s["cloth"], "pincher", floor_height=0.0, rng=0),
+        "sweep, tote, indexed": lambda: swept_collisions(s["tilted"], WIDE_PARALLEL, index),
+        "sweep, tote, raw": lambda: swept_collisions(s["tilted"], WIDE_PARALLEL, s["tote"]),
+    }
+
+
+if __name__ == "__main__":
+    for name, run in _cases(scenes.__wrapped__()).items():
+        run()
+        wall, cpu = [], []
+        for _ in range(9):
+            t0, c0 = time.perf_counter(), time.process_time()
+            run()
+            wall.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
+        print(f"{name:22s} wall {1e3 * np.median(wall):7.1f} ms   cpu {1e3 * np.median(cpu):7.1f} ms")
