@@ -36,7 +36,9 @@ def _height_maps(poses: np.ndarray, index: ObstacleIndex, half: float, cell: flo
     H = np.full(M * G * G, np.inf)
     gc = index.half_diagonal
     cx, cy, cz = frame_coordinates(poses, index.centres)
-    mi, ci = np.nonzero((np.abs(cx) <= half + gc) & (np.abs(cy) <= half + gc) & (np.abs(cz) <= depth + gc))
+    top = G * cell - half + gc  # the grid ends at G cells from -half: up to a cell past +half
+    mi, ci = np.nonzero((cx >= -half - gc) & (cx <= top) & (cy >= -half - gc) & (cy <= top)
+                        & (np.abs(cz) <= depth + gc))
     pi, qi = index.expand(mi, ci)
     if len(pi):
         x, y, z = local_pairs(poses, pi, index.points[qi])
