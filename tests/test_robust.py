@@ -213,13 +213,15 @@ def test_two_finger_clearance_matches_brute_force_sweep_of_every_perturbed_pose(
 
 
 def test_suction_height_maps_do_not_depend_on_the_index_cells():
-    """The cell prefilter covers the whole grid, so the maps equal those of one cell holding every point."""
+    """The cell prefilter (per-axis cell extents) covers the whole grid: the maps equal those of one cell
+    holding every point."""
     from graspkit.collision import ObstacleIndex
     from graspkit.robust.suction import _height_maps
 
     rng = np.random.default_rng(0)
     pts = np.c_[rng.uniform(-0.1, 0.1, 4000), rng.uniform(-0.08, 0.08, 4000), rng.normal(0.03, 0.001, 4000)]
-    poses = pose_from_rt(np.repeat(DOWN[None], 50, 0), np.c_[rng.uniform(-0.08, 0.08, (50, 2)), np.full(50, 0.03)])
+    _, tilt = perturbations((0.0, 20.0), 50, rng=1)  # tilted cups: the cells' extents along the tool axes
+    poses = pose_from_rt(DOWN @ tilt, np.c_[rng.uniform(-0.08, 0.08, (50, 2)), np.full(50, 0.03)])
     ref = _height_maps(poses, ObstacleIndex(pts, 1.0), 0.0365, 0.004, 0.03)
     assert np.isfinite(ref).mean() > 0.5
     for cell in (0.005, 0.01, 0.02):

@@ -34,11 +34,12 @@ def _height_maps(poses: np.ndarray, index: ObstacleIndex, half: float, cell: flo
     M = len(poses)
     G = int(np.ceil(2 * half / cell))
     H = np.full(M * G * G, np.inf)
-    gc = index.half_diagonal
+    # a cell's half extent along each tool axis: (cell / 2) sum_j |R_ji|, at most the half diagonal
+    ex, ey, ez = (0.5 * index.cell * np.abs(poses[:, :3, :3]).sum(axis=1)).T[:, :, None]
     cx, cy, cz = frame_coordinates(poses, index.centres)
-    top = G * cell - half + gc  # the grid ends at G cells from -half: up to a cell past +half
-    mi, ci = np.nonzero((cx >= -half - gc) & (cx <= top) & (cy >= -half - gc) & (cy <= top)
-                        & (np.abs(cz) <= depth + gc))
+    top = G * cell - half  # the grid ends at G cells from -half: up to a cell past +half
+    mi, ci = np.nonzero((cx >= -half - ex) & (cx <= top + ex) & (cy >= -half - ey) & (cy <= top + ey)
+                        & (np.abs(cz) <= depth + ez))
     pi, qi = index.expand(mi, ci)
     if len(pi):
         x, y, z = local_pairs(poses, pi, index.points[qi])
