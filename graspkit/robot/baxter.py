@@ -343,10 +343,12 @@ class BaxterArm:
 
     # -- kinematics -----------------------------------------------------------------------
     def check_q(self, q: Any) -> np.ndarray:
-        """Validate a ``(7,)`` configuration (rad)."""
+        """Validate a ``(nq,)`` configuration (rad): 7 joints for a Baxter arm."""
         q = np.asarray(q, dtype=np.float64).reshape(-1)
-        if q.shape != (7,) or not np.isfinite(q).all():
-            raise InvalidParameterError(f"q must be 7 finite joint angles S0..W2 (rad), got shape {q.shape}")
+        n = self.model.nq
+        if q.shape != (n,) or not np.isfinite(q).all():
+            raise InvalidParameterError(f"q must be {n} finite joint angles {', '.join(self.joint_names)} (rad), "
+                                        f"got shape {q.shape}")
         return q
 
     def fk(self, q: Any, frame: str | int | None = None) -> np.ndarray:
@@ -359,10 +361,10 @@ class BaxterArm:
         return np.array(self.data.oMf[fid].homogeneous)
 
     def fk_batch(self, qs: Any) -> np.ndarray:
-        """(M, 4, 4) tool poses for ``(M, 7)`` configurations."""
+        """(M, 4, 4) tool poses for ``(M, nq)`` configurations."""
         import pinocchio as pin
 
-        qs = np.asarray(qs, dtype=np.float64).reshape(-1, 7)
+        qs = np.asarray(qs, dtype=np.float64).reshape(-1, self.model.nq)
         out = np.empty((len(qs), 4, 4))
         for i, q in enumerate(qs):  # one C++ call per configuration
             pin.forwardKinematics(self.model, self.data, q)
@@ -399,7 +401,7 @@ class BaxterArm:
         return out
 
     def nearest_seeds(self, target: np.ndarray, k: int = 3) -> np.ndarray:
-        """``(k, 7)`` configurations from a fixed random library whose tool pose is closest to ``target``.
+        """``(k, nq)`` configurations from a fixed random library whose tool pose is closest to ``target``.
 
         The library (2048 configurations drawn uniformly inside the joint limits with seed 0, and
         their tool poses) is built on first use.  Distance = position error (m) + 0.3 m x the
@@ -407,7 +409,7 @@ class BaxterArm:
         """
         if self._library is None:
             rng = np.random.default_rng(0)
-            qs = self.lower + (self.upper - self.lower) * rng.random((2048, 7))
+            qs = self.lower + (self.upper - self.lower) * rng.random((2048, self.model.nq))
             poses = self.fk_batch(qs)
             self._library = (qs, poses[:, :3, 3].copy(), poses[:, :3, :3].reshape(-1, 9).copy())
         qs, pos, rot = self._library

@@ -1,6 +1,7 @@
 """``graspkit robot ...`` subcommands: the reachability study, and a reach check of a grasps file.
 
-    graspkit robot reach-study --out docs/robot/
+    graspkit robot reach-study --out docs/robot/          # Baxter and the UR5 side by side
+    graspkit robot reach-study --placement-sweep          # where the UR5's tote stands
     graspkit robot check grasps.json --arm left --cloud2base pose.json
     graspkit robot write-urdf baxter_tools.urdf --mount thesis
 """
@@ -16,22 +17,37 @@ from typing import Any
 import numpy as np
 
 from ..errors import GraspkitError
+from .arms import ROBOTS
 
 __all__ = ["register"]
 
 
 def _cmd_reach_study(args: argparse.Namespace) -> int:
     from .plot import plot_mounts, plot_reach_by_roll, plot_reach_map
+    from .plot_compare import plot_compare_by_roll, plot_compare_map
     from .study import reach_study, study_table
+
+    from .ur_study import placement_sweep, placement_table, ur_reach_study
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.placement_sweep:
+        table = placement_table(placement_sweep("ur5", rng=args.seed))
+        print(table)
+        (out / "placement_sweep.md").write_text(table + "\n")
+        return 0
     results = []
-    for arm in args.arms:
+    for arm in args.arms if "baxter" in args.robots else ():
         t0 = time.perf_counter()
         r = reach_study(arm, spacing=args.spacing, height=args.height, roll_step_deg=args.roll_step, rng=args.seed)
         n = r.reachable["thesis"].size
         print(f"{arm} arm: {n} grasps x {len(r.reachable)} conditions in {time.perf_counter() - t0:.1f} s")
+        results.append(r)
+    for robot in (r for r in args.robots if r != "baxter"):
+        t0 = time.perf_counter()
+        r = ur_reach_study(robot, spacing=args.spacing, height=args.height, roll_step_deg=args.roll_step,
+                           rng=args.seed)
+        print(f"{robot}: {r.reachable['free_wrist'].size} grasps in {time.perf_counter() - t0:.1f} s")
         results.append(r)
     table = study_table(results)
     print(table)
@@ -43,8 +59,13 @@ def _cmd_reach_study(args: argparse.Namespace) -> int:
         for r in results
     }
     (out / "reach_study.json").write_text(json.dumps(summary, indent=2) + "\n")
-    print(f"figure: {plot_reach_map(results, out / 'reach_map.png')}")
-    print(f"figure: {plot_reach_by_roll(results, out / 'reach_by_roll.png')}")
+    baxter = [r for r in results if r.arm in ("left", "right")]
+    if baxter:
+        print(f"figure: {plot_reach_map(baxter, out / 'reach_map.png')}")
+        print(f"figure: {plot_reach_by_roll(baxter, out / 'reach_by_roll.png')}")
+    if len(results) > len(baxter):
+        print(f"figure: {plot_compare_map(results, out / 'reach_compare_map.png')}")
+        print(f"figure: {plot_compare_by_roll(results, out / 'reach_compare_by_roll.png')}")
     if not args.no_mounts:
         print(f"figure: {plot_mounts(out / 'mounts.png', 'left')}")
     return 0
@@ -68,13 +89,18 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
     grasps = Grasps.from_json(Path(args.file).read_text())
     c2b = _load_pose(args.cloud2base)
-    if args.compensate != "none":
-        grasps = compensate_roll(grasps, args.arm, cloud2base=c2b, mount=args.mount, method=args.compensate)
-    t0 = time.perf_counter()
-    kept, rejected = filter_reachable(grasps, args.arm, cloud2base=c2b, mount=args.mount)
+    if args.robot != "baxter":  # a free wrist: no roll compensation, the UR's own tool mount
+        t0 = time.perf_counter()
+        kept, rejected = filter_reachable(grasps, robot=args.robot, cloud2base=c2b)
+        who = f"the {args.robot} ({kept.info['robot']})"
+    else:
+        if args.compensate != "none":
+            grasps = compensate_roll(grasps, args.arm, cloud2base=c2b, mount=args.mount, method=args.compensate)
+        t0 = time.perf_counter()
+        kept, rejected = filter_reachable(grasps, args.arm, cloud2base=c2b, mount=args.mount)
+        who = f"the {args.arm} arm ({args.mount} mount)"
     dt = time.perf_counter() - t0
-    print(f"{len(kept)} of {len(grasps)} grasps reachable by the {args.arm} arm ({args.mount} mount) "
-          f"in {dt * 1e3:.0f} ms")
+    print(f"{len(kept)} of {len(grasps)} grasps reachable by {who} in {dt * 1e3:.0f} ms")
     for i, why, detail in zip(rejected.meta.get("source_index", []), rejected.meta.get("reject_reason", []),
                               rejected.meta.get("reject_detail", [])):
         print(f"  grasp {int(i):>3}: {why} ({detail})")
@@ -95,12 +121,16 @@ def _cmd_write_urdf(args: argparse.Namespace) -> int:
 
 def register(subparsers: Any) -> None:
     """Add ``graspkit robot`` and its subcommands."""
-    p = subparsers.add_parser("robot", help="Baxter reachability: study, grasp checks")
+    p = subparsers.add_parser("robot", help="Baxter and UR5 reachability: study, grasp checks")
     sub = p.add_subparsers(dest="robot_command", required=True)
 
-    s = sub.add_parser("reach-study", help="fraction of top-down tote grasps Baxter reaches, with figures")
+    s = sub.add_parser("reach-study", help="fraction of top-down tote grasps Baxter and the UR5 reach, with figures")
     s.add_argument("--out", default="docs/robot", help="folder for the table, JSON and figures")
-    s.add_argument("--arms", nargs="+", default=["left", "right"], choices=["left", "right"])
+    s.add_argument("--arms", nargs="+", default=["left", "right"], choices=["left", "right"], help="Baxter's arms")
+    s.add_argument("--robots", nargs="+", default=list(ROBOTS), choices=list(ROBOTS),
+                   help="robots side by side on the same tote grasps (default both)")
+    s.add_argument("--placement-sweep", action="store_true",
+                   help="only measure the UR5's reach for candidate tote placements (the UR cell's choice)")
     s.add_argument("--spacing", type=float, default=0.05, help="grid step over the tote floor (m)")
     s.add_argument("--height", type=float, default=0.05, help="grasp height above the tote floor (m)")
     s.add_argument("--roll-step", type=float, default=15.0, help="roll step (degrees)")
@@ -110,7 +140,9 @@ def register(subparsers: Any) -> None:
 
     c = sub.add_parser("check", help="filter a grasps JSON file (graspkit plan --json) by reachability")
     c.add_argument("file")
-    c.add_argument("--arm", default="left", choices=["left", "right"])
+    c.add_argument("--robot", default="baxter", choices=list(ROBOTS),
+                   help="baxter (default) or the free-wrist ur5 with the wide gripper")
+    c.add_argument("--arm", default="left", choices=["left", "right"], help="Baxter's arm")
     c.add_argument("--mount", default="thesis", choices=["thesis", "stock"])
     c.add_argument("--cloud2base", default=None, help="4x4 pose as JSON text or a JSON file")
     c.add_argument("--compensate", default="general", choices=["none", "general", "thesis"])

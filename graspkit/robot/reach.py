@@ -1,5 +1,8 @@
 """Reachability filter: which grasps can Baxter execute, and why not the others.
 
+``robot="ur5"`` sends the grasps to the free-wrist UR arm's filter
+(:mod:`graspkit.robot.ur_reach`), which gives the same reasons.
+
 :func:`filter_reachable` runs cheap vectorised checks first and the IK only on what survives:
 
 1. **out of workspace**: the tool centre farther from the shoulder than the arm and tool can
@@ -240,6 +243,7 @@ def filter_reachable(
     params: ReachParams | None = None,
     other_arm_q: Any = None,
     rng: None | int | np.random.Generator = 0,
+    robot: str = "baxter",
 ) -> tuple[Grasps, Grasps]:
     """Split grasps into those Baxter's arm can execute and those it cannot, with reasons.
 
@@ -248,16 +252,22 @@ def filter_reachable(
     grasps : Grasps
         ``tool2cloud`` poses from any planner (best first).
     arm : {"left", "right"}
-        Left = Pincher, right = vacuum with the thesis mounts.
+        Left = Pincher, right = vacuum with the thesis mounts.  Ignored by single-arm robots.
     cloud2base : (4, 4) float, optional
-        Pose of the cloud frame in Baxter's base frame; identity when the grasps already are in it.
+        Pose of the cloud frame in the robot's base frame; identity when the grasps already are in it.
     mount : ToolMount, "thesis" or "stock", optional
-        Default :func:`~graspkit.robot.baxter.thesis_mount`.
+        Default :func:`~graspkit.robot.baxter.thesis_mount`; for ``robot="ur5"`` a
+        :class:`~graspkit.robot.ur.URMount` (default the ``wide`` gripper on the flange).
     params : ReachParams, optional
+        For the UR, default :func:`~graspkit.robot.ur_reach.default_ur_params`.
     other_arm_q : (7,) float, optional
-        Posture of the other arm (default tucked).
+        Posture of Baxter's other arm (default tucked).
     rng : None, int or Generator
         For the random IK seeds.
+    robot : str
+        A name of :data:`~graspkit.robot.arms.ROBOTS`: ``"baxter"`` (default) or ``"ur5"``
+        (free wrist, :func:`~graspkit.robot.ur_reach.filter_reachable_ur`; never
+        ``"w1_dead_zone"``).
 
     Returns
     -------
@@ -280,7 +290,15 @@ def filter_reachable(
     Thesis section 3.2.2, 5.3 ("Grasp not reachable").
     """
     from .._validate import as_rng
+    from .arms import check_robot
 
+    if check_robot(robot) != "baxter":
+        from .ur_reach import filter_reachable_ur
+
+        if other_arm_q is not None:
+            raise InvalidParameterError(f"other_arm_q is Baxter's only, got it for robot {robot!r}")
+        return filter_reachable_ur(grasps, check_robot(robot), cloud2base=cloud2base, mount=mount,
+                                   params=params, rng=rng)
     if not isinstance(grasps, Grasps):
         raise InvalidParameterError(f"grasps must be a graspkit Grasps, got {type(grasps).__name__}")
     arm = check_arm(arm)

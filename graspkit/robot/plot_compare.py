@@ -1,0 +1,108 @@
+"""Figures of Baxter and the free-wrist UR5 side by side on the same tote grasps (matplotlib).
+
+Each robot is shown with its best condition: Baxter's thesis mount with the general roll
+compensation (:func:`~graspkit.robot.roll.compensate_roll`), the UR5 as planned.
+
+References
+----------
+Thesis section 5.3 (Figure 5.1), chapter 6 (a wrist that can take any rotation).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from .plot import _plt
+from .study import StudyResult
+
+__all__ = ["COMPARE_CONDITION", "compare_panels", "plot_compare_map", "plot_compare_by_roll"]
+
+#: The condition shown for each kind of result: Baxter compensated, the UR as planned.
+COMPARE_CONDITION = {"baxter": "thesis_general", "ur": "free_wrist"}
+
+
+def compare_panels(results: Sequence[StudyResult]) -> list[tuple[StudyResult, str, str]]:
+    """``(result, condition, label)`` per robot arm, in the order given."""
+    out = []
+    for r in results:
+        if r.arm in ("left", "right"):
+            cond = COMPARE_CONDITION["baxter"] if COMPARE_CONDITION["baxter"] in r.reachable else next(iter(r.reachable))
+            out.append((r, cond, f"Baxter {r.arm} arm ({r.gripper})\n{cond}"))
+        else:
+            out.append((r, COMPARE_CONDITION["ur"], f"{r.arm.upper()} ({r.gripper}), free wrist\nas planned"))
+    return out
+
+
+def plot_compare_map(results: Sequence[StudyResult], path: str | Path) -> Path:
+    """Per tote cell, the fraction of rolls reachable: one panel per robot arm, robot below each panel."""
+    plt = _plt()
+    panels = compare_panels(results)
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.0 * len(panels) + 1.4, 4.3), squeeze=False,
+                             constrained_layout=True)
+    im = None
+    for ax, (r, cond, label) in zip(axes[0], panels):
+        sx, sy, _ = r.tote_inner_size
+        xs = np.unique(np.round(r.local[:, 0], 6))
+        ys = np.unique(np.round(r.local[:, 1], 6))
+        ix = np.searchsorted(xs, np.round(r.local[:, 0], 6))
+        iy = np.searchsorted(ys, np.round(r.local[:, 1], 6))
+        grid = np.full((len(xs), len(ys)), np.nan)
+        grid[ix, iy] = r.reachable[cond].mean(axis=1)
+        dx = xs[1] - xs[0] if len(xs) > 1 else 0.05
+        dy = ys[1] - ys[0] if len(ys) > 1 else 0.05
+        im = ax.imshow(grid, origin="lower", cmap="RdYlGn", vmin=0, vmax=1, aspect="equal",
+                       extent=(ys[0] - dy / 2, ys[-1] + dy / 2, xs[0] - dx / 2, xs[-1] + dx / 2))
+        ax.plot([-sy / 2, sy / 2, sy / 2, -sy / 2, -sy / 2], [-sx / 2, -sx / 2, sx / 2, sx / 2, -sx / 2], "k-", lw=1.5)
+        ax.axhline(0.0, color="k", lw=0.6, ls=":")
+        ax.set_xlim(sy / 2 + 0.02, -sy / 2 - 0.02)
+        ax.set_ylim(-sx / 2 - 0.02, sx / 2 + 0.02)
+        ax.set_xticks([-0.15, 0.0, 0.15])
+        ax.set_yticks([-0.25, 0.0, 0.25])
+        ax.set_xlabel("tote y (m, robot's left to the left)", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.set_title(f"{label}\n{100 * r.fraction(cond):.1f} % reachable", fontsize=8)
+    axes[0][0].set_ylabel("tote x (m, away from the robot)\nfar half above the dotted line", fontsize=8)
+    cb = fig.colorbar(im, ax=axes, shrink=0.8, location="right")
+    cb.set_label("fraction of rolls reachable", fontsize=8)
+    fig.suptitle("Top-down grasps over the ARC'17 tote at every roll: Baxter against the free-wrist UR5", fontsize=10)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_compare_by_roll(results: Sequence[StudyResult], path: str | Path) -> Path:
+    """Fraction of tote positions reachable against the planned tool heading, one line per robot arm.
+
+    Baxter's compensated grasps are plotted at their *planned* heading (before the 180 degree turn);
+    its uncompensated grasps (thesis mount, as planned) are drawn faint for contrast.
+    """
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8.6, 3.8), constrained_layout=True)
+    styles = [("o", "-", 2.8), ("s", "--", 2.0), ("^", ":", 1.6), ("D", "-.", 1.4)]
+    for k, (r, cond, label) in enumerate(compare_panels(results)):
+        deg = np.degrees(r.rolls)
+        marker, ls, lw = styles[k % len(styles)]
+        line, = ax.plot(deg, 100 * r.reachable[cond].mean(axis=0), marker=marker, ms=4, ls=ls, lw=lw,
+                        label=f"{label.replace(chr(10), ', ')}: {100 * r.fraction(cond):.1f} %")
+        if "thesis" in r.reachable and cond != "thesis":  # Baxter as planned, for contrast
+            ax.plot(deg, 100 * r.reachable["thesis"].mean(axis=0), color=line.get_color(), lw=0.9, alpha=0.45,
+                    label=f"Baxter {r.arm} arm, thesis mount as planned: {100 * r.fraction('thesis'):.1f} %")
+    ax.axhline(95.0, color="grey", lw=0.8, ls="--", label="goal: 95 % at any roll")
+    ax.set_xlabel("planned tool heading (deg, tool x in the tote frame)")
+    ax.set_ylabel("tote positions reachable (%)")
+    ax.set_xticks(np.arange(0, 361, 45))
+    ax.set_xlim(-5, 365)
+    ax.set_ylim(-3, 103)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    ax.set_title("Same top-down tote grasps, every roll", fontsize=9)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
