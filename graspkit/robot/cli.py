@@ -27,7 +27,7 @@ def _cmd_reach_study(args: argparse.Namespace) -> int:
     from .plot_compare import plot_compare_by_roll, plot_compare_map
     from .study import reach_study, study_table
 
-    from .ur_study import placement_sweep, placement_table, ur_reach_study
+    from .ur_study import placement_sweep, placement_table, ur_ik_round_trip, ur_reach_study
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -43,12 +43,17 @@ def _cmd_reach_study(args: argparse.Namespace) -> int:
         n = r.reachable["thesis"].size
         print(f"{arm} arm: {n} grasps x {len(r.reachable)} conditions in {time.perf_counter() - t0:.1f} s")
         results.append(r)
+    trips: dict = {}
     for robot in (r for r in args.robots if r != "baxter"):
         t0 = time.perf_counter()
         r = ur_reach_study(robot, spacing=args.spacing, height=args.height, roll_step_deg=args.roll_step,
                            rng=args.seed)
-        print(f"{robot}: {r.reachable['free_wrist'].size} grasps in {time.perf_counter() - t0:.1f} s")
+        dt = time.perf_counter() - t0
+        print(f"{robot}: {r.reachable['free_wrist'].size} grasps in {dt:.1f} s "
+              f"({1e3 * dt / r.reachable['free_wrist'].size:.2f} ms per grasp)")
         results.append(r)
+        trips[robot] = ur_ik_round_trip(robot, n=args.ik_trips, rng=args.seed)
+        print(f"{robot} IK round trips: {trips[robot]}")
     table = study_table(results)
     print(table)
     (out / "reach_study.md").write_text(table + "\n")
@@ -58,6 +63,7 @@ def _cmd_reach_study(args: argparse.Namespace) -> int:
                     "reasons": r.reason_counts(c)} for c in r.reachable}
         for r in results
     }
+    summary.update({f"{k}_ik_round_trip": v for k, v in trips.items()})
     (out / "reach_study.json").write_text(json.dumps(summary, indent=2) + "\n")
     baxter = [r for r in results if r.arm in ("left", "right")]
     if baxter:
@@ -129,6 +135,7 @@ def register(subparsers: Any) -> None:
     s.add_argument("--arms", nargs="+", default=["left", "right"], choices=["left", "right"], help="Baxter's arms")
     s.add_argument("--robots", nargs="+", default=list(ROBOTS), choices=list(ROBOTS),
                    help="robots side by side on the same tote grasps (default both)")
+    s.add_argument("--ik-trips", type=int, default=600, help="UR IK round trips to measure (random configurations)")
     s.add_argument("--placement-sweep", action="store_true",
                    help="only measure the UR5's reach for candidate tote placements (the UR cell's choice)")
     s.add_argument("--spacing", type=float, default=0.05, help="grid step over the tote floor (m)")

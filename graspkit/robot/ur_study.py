@@ -24,7 +24,7 @@ from .reach import ReachParams
 from .study import StudyResult, _top_down_grid
 from .workcell import Workcell
 
-__all__ = ["UR_CONDITIONS", "ur_reach_study", "placement_sweep", "placement_table"]
+__all__ = ["UR_CONDITIONS", "ur_reach_study", "placement_sweep", "placement_table", "ur_ik_round_trip"]
 
 #: The UR study's conditions.
 UR_CONDITIONS = ("free_wrist",)
@@ -156,3 +156,42 @@ def placement_table(rows: list[dict]) -> str:
                      f"{100 * r['near_half']:.1f} % | {100 * r['far_half']:.1f} % | {r['reasons']['no_ik']} | "
                      f"{r['reasons']['self_collision']} |")
     return "\n".join(lines)
+
+
+def ur_ik_round_trip(robot: str = "ur5", *, n: int = 600, rng: int = 0) -> dict:
+    """IK of FK(q) for ``n`` random configurations inside the URDF limits (elbow 0.3 to 2.8 rad bent).
+
+    Success is the IK's own test with a 0.5 degree rotation tolerance (position 1 mm).
+
+    Returns
+    -------
+    dict
+        ``{"n", "success", "median_ms", "max_pos_error_mm", "max_rot_error_deg"}`` over the successes.
+    """
+    import time
+
+    from .ik import IKParams
+    from .ur import load_ur, solve_ur_ik
+
+    a = load_ur(robot)
+    gen = np.random.default_rng(rng)
+    params = IKParams(rot_tol=np.radians(0.5))
+    times, pos_err, rot_err = [], [], []
+    ok = 0
+    a.nearest_seeds(np.eye(4), 1)  # build the seed library outside the timing
+    for _ in range(n):  # one IK per configuration, as the filter runs them
+        q = a.lower + (a.upper - a.lower) * gen.random(6)
+        q[2] = gen.choice([-1.0, 1.0]) * gen.uniform(0.3, 2.8)
+        target = a.fk(q)
+        t0 = time.perf_counter()
+        res = solve_ur_ik(target, a, params=params, rng=gen)
+        times.append(time.perf_counter() - t0)
+        if res.success:
+            ok += 1
+            T = a.fk(res.q)
+            pos_err.append(np.linalg.norm(T[:3, 3] - target[:3, 3]))
+            c = (np.trace(T[:3, :3].T @ target[:3, :3]) - 1) / 2
+            rot_err.append(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+    return {"n": n, "success": ok, "median_ms": float(1e3 * np.median(times)),
+            "max_pos_error_mm": float(1e3 * max(pos_err, default=np.nan)),
+            "max_rot_error_deg": float(max(rot_err, default=np.nan))}
