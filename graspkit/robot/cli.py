@@ -24,7 +24,7 @@ __all__ = ["register"]
 
 def _cmd_reach_study(args: argparse.Namespace) -> int:
     from .plot import plot_mounts, plot_reach_by_roll, plot_reach_map
-    from .plot_compare import plot_compare_by_roll, plot_compare_map
+    from .plot_compare import plot_compare_by_roll, plot_compare_map, plot_ur_cell
     from .study import reach_study, study_table
 
     from .ur_study import placement_sweep, placement_table, ur_ik_round_trip, ur_reach_study
@@ -73,7 +73,10 @@ def _cmd_reach_study(args: argparse.Namespace) -> int:
         print(f"figure: {plot_compare_map(results, out / 'reach_compare_map.png')}")
         print(f"figure: {plot_compare_by_roll(results, out / 'reach_compare_by_roll.png')}")
     if not args.no_mounts:
-        print(f"figure: {plot_mounts(out / 'mounts.png', 'left')}")
+        if baxter:
+            print(f"figure: {plot_mounts(out / 'mounts.png', 'left')}")
+        for robot in trips:
+            print(f"figure: {plot_ur_cell(out / f'{robot}_cell.png', robot)}")
     return 0
 
 
@@ -142,7 +145,7 @@ def register(subparsers: Any) -> None:
     s.add_argument("--height", type=float, default=0.05, help="grasp height above the tote floor (m)")
     s.add_argument("--roll-step", type=float, default=15.0, help="roll step (degrees)")
     s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--no-mounts", action="store_true", help="skip the mount figure")
+    s.add_argument("--no-mounts", action="store_true", help="skip the mount figures (Baxter's mounts, the UR cell)")
     s.set_defaults(func=_cmd_reach_study)
 
     c = sub.add_parser("check", help="filter a grasps JSON file (graspkit plan --json) by reachability")
