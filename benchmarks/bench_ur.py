@@ -13,7 +13,6 @@ Run with ``pytest benchmarks/bench_ur.py``.  Goals (Baxter's): at most 2 ms per 
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from graspkit.grasp import Grasps
 from graspkit.robot import filter_reachable

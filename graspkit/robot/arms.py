@@ -13,7 +13,12 @@ Baxter is the default everywhere.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from ..errors import InvalidParameterError
+
+if TYPE_CHECKING:
+    from .workcell import Workcell
 
 __all__ = ["ROBOTS", "WORKCELL_FILES", "DEFAULT_GRIPPER", "check_robot", "robot_workcell"]
 
@@ -40,7 +45,7 @@ def check_robot(robot: str) -> str:
     return robot.lower()
 
 
-def robot_workcell(robot: str = "baxter"):  # -> Workcell (import kept lazy)
+def robot_workcell(robot: str = "baxter") -> Workcell:
     """The bundled ARC'17 work cell of ``robot``: the tote and bin poses in its base frame."""
     from importlib import resources
 

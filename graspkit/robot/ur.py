@@ -54,11 +54,6 @@ HOME_Q = np.array([0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0
 #: Sideways offset (m) of the tool centre from the pan plane in :data:`HOME_Q` (base frame y).
 HOME_Y_OFFSET = 0.10915
 
-#: Pose of the ``tool0`` flange in the ``wrist_3_link`` frame, from the URDF: 0.0823 m along the
-#: wrist-3 axis (y), rotated -90 degrees about x so that the flange z points out along the axis.
-#: Used to check the loaded model.
-FLANGE_OFFSET = 0.0823
-
 #: The pedestal the arm stands on (m): a box under the base plate, part of the collision model.
 PEDESTAL_SIZE = (0.20, 0.20, 1.0)
 
