@@ -24,7 +24,7 @@ __all__ = ["main", "build_parser", "grasp_table", "demo_cloud_path"]
 COMMANDS: dict[str, tuple[str, str]] = {
     "evaluate": ("graspkit.evaluate.cli", "simulated grasp-and-lift trials (thesis chapter 4 protocol)"),
     "train": ("graspkit.training.cli", "train the learned models shipped with graspkit"),
-    "robot": ("graspkit.robot.cli", "Baxter reachability: study, grasp checks"),
+    "robot": ("graspkit.robot.cli", "Baxter and UR5 reachability: study, grasp checks"),
     "pick": ("graspkit.strategy.cli", "plan a pick with the strategy table or the learned selector"),
     "experiments": ("graspkit.experiments.cli", "reproduce the thesis's chapter 4 in simulation (tables, figures, goals)"),
     "view": ("graspkit.viz.cli", "serve a 3D view of a cloud and its grasps on localhost (viser)"),
