@@ -250,14 +250,14 @@ def _load_ur_cached(robot: str, mount: URMount) -> URArm:
     pin.removeCollisionPairs(model, geom, str(srdf))
     link_of = [model.frames[g.parentFrame].name for g in geom.geometryObjects]
     moving = [g.parentJoint > 0 for g in geom.geometryObjects]
-    own = {"wrist_3_link", "wrist_2_link", f"{robot}_tool", "tool0", "ee_link"}
+    own = {"wrist_3_link", f"{robot}_tool", "tool0", "ee_link"}
     for pair in list(geom.collisionPairs):
         a, b = pair.first, pair.second
         drop = not (moving[a] or moving[b])
         drop |= a in tool_ids and b in tool_ids
         if a in tool_ids or b in tool_ids:
             other = b if a in tool_ids else a
-            drop |= link_of[other] in own  # the tool against the links it is bolted to
+            drop |= link_of[other] in own  # the tool against the link it is bolted to
         if drop:
             geom.removeCollisionPair(pair)
 
