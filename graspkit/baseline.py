@@ -24,6 +24,11 @@ def plan_centroid(
     gripper: GripperSpec = VACUUM,
     up: Any = (0.0, 0.0, 1.0),
     rng: Any = None,
+    obstacles: Any = None,
+    imprecision: Any = (0.01, 2.0),
+    rank: str = "robust",
+    mass: float | None = None,
+    soft: bool | None = None,
     **params: Any,
 ) -> Grasps:
     """One grasp above the centroid, on the highest point within a cup radius, approaching along ``-up``.
@@ -36,6 +41,11 @@ def plan_centroid(
         Any gripper; the pose is the same.
     up : (3,) float
         Direction against gravity.
+    rng : None, int or Generator
+        Seeds the pose perturbations of ``p_success``.
+    obstacles, imprecision, rank, mass, soft
+        The robust keywords of :func:`graspkit.plan_grasps`: the one grasp is dropped when its
+        swept tool hits ``obstacles``, and gets ``meta["p_success"]``.
     **params
         None are accepted: the baseline has no parameters.
 
@@ -46,10 +56,12 @@ def plan_centroid(
     """
     if params:
         raise InvalidParameterError(f"unknown centroid parameter(s) {sorted(params)}; the centroid baseline "
-                                    "takes none (valid: gripper, up, rng)")
-    pts = as_points(points)
-    from ._validate import check_up
+                                    "takes none (valid: gripper, up, rng, obstacles, imprecision, rank, mass, soft)")
+    from ._validate import as_rng, check_up
+    from .robust.options import finish_pool, robust_options
 
+    opts = robust_options(obstacles, imprecision, rank, mass, soft)
+    pts = as_points(points)
     u = check_up(up)
     c = pts.mean(axis=0)
     h = pts @ u
@@ -58,4 +70,5 @@ def plan_centroid(
     top = h[near].max() if near.any() else h.max()
     pos = c + (top - c @ u) * u
     R = frame_from_approach(-u)
-    return Grasps.from_poses(pose_from_rt(R, pos)[None], [1.0], method="centroid", gripper=gripper.name)
+    g = Grasps.from_poses(pose_from_rt(R, pos)[None], [1.0], method="centroid", gripper=gripper.name)
+    return finish_pool(g, pts, gripper, opts, up=u, rng=as_rng(rng), max_grasps=1, soft=bool(opts.soft))

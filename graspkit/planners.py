@@ -4,11 +4,15 @@ Planners register by name with a lazy ``"module:function"`` target, so importing
 not import any planner.  Planners that live above this layer (the clutter meta-planner in
 :mod:`graspkit.strategy`) are registered by :mod:`graspkit` itself, never named here.  A planner is called as
 ``func(cloud, *, gripper=GripperSpec, up=(3,) unit vector, rng=Generator, **params) -> Grasps``.
+A planner that names the robust keywords (``obstacles``, ``imprecision``, ``rank``, ``mass``,
+``soft``) in its signature gets them checked (:class:`graspkit.robust.options.RobustOptions`);
+any other planner gets only those a caller set to a non-default value, among its ``**params``.
 """
 
 from __future__ import annotations
 
 import importlib
+import inspect
 from typing import Any, Callable
 
 import numpy as np
@@ -100,9 +104,14 @@ def plan_grasps(
     *,
     rng: None | int | np.random.Generator = None,
     up: Any = (0.0, 0.0, 1.0),
+    obstacles: Any = None,
+    imprecision: Any = (0.01, 2.0),
+    rank: str = "robust",
+    mass: float | None = None,
+    soft: bool | None = None,
     **params: Any,
 ) -> Grasps:
-    """Plan ranked grasps on a point cloud.
+    """Plan ranked grasps on a point cloud, ranked by their chance of success under the arm's error.
 
     Parameters
     ----------
@@ -116,15 +125,52 @@ def plan_grasps(
         Seed for stochastic stages; the same seed gives the same grasps.
     up : (3,) float
         Direction against gravity in the cloud's frame.
+    obstacles : (M, 3) float, optional
+        The observed points that are not the item (tote walls and floor, neighbours), in the
+        frame of ``points`` (m).  A grasp whose swept tool (pre-grasp 10 cm back to the grasp,
+        fingers or cup and the body up to the wrist) hits them is dropped; ``info["dropped"]``
+        counts them by reason.  None: nothing known.
+    imprecision : (float, float)
+        RMS position (m) and rotation (deg) error of the arm, for ``meta["p_success"]``.
+    rank : {"robust", "nominal"}
+        ``"robust"`` sorts by ``p_success`` (ties by the planner's score); ``"nominal"`` keeps
+        the planner's order and still writes ``p_success``.
+    mass : float, optional
+        Item mass (kg) for the suction wrench; default estimated from the segment.
+    soft : bool, optional
+        Soft item: the pinch model (depth and spot).  None: the planner's default (True for CNA
+        with a parallel gripper).
     **params
         Planner parameters (see each planner's parameter dataclass).
 
     Returns
     -------
     Grasps
-        Best first.  Empty, with ``info["reason"]``, when nothing was found.
+        Best first, with ``meta["p_success"]`` in [0, 1].  Empty, with ``info["reason"]``, when
+        nothing was found (or every grasp hit an obstacle).
     """
+    from .robust.options import RobustOptions  # on first use: graspkit's import stays light
+
     func = get_planner(method)
     spec = get_gripper(gripper if gripper is not None else DEFAULT_GRIPPER.get(method.lower(), "pincher"))
     cloud = as_cloud(points)
-    return func(cloud, gripper=spec, up=check_up(up), rng=as_rng(rng), **params)
+    opts = RobustOptions(obstacles, imprecision, rank, mass, soft)
+    if _takes_robust(func):
+        robust = {"obstacles": opts.obstacles, "imprecision": opts.imprecision, "rank": opts.rank, "mass": opts.mass,
+                  "soft": opts.soft}
+    else:  # a planner without the robust keywords sees only those the caller set
+        default = RobustOptions()
+        robust = {k: v for k, v in (("obstacles", obstacles), ("imprecision", imprecision), ("rank", rank),
+                                    ("mass", mass), ("soft", soft))
+                  if (v is not None if k == "obstacles" else getattr(opts, k) != getattr(default, k))}
+    return func(cloud, gripper=spec, up=check_up(up), rng=as_rng(rng), **robust, **params)
+
+
+def _takes_robust(func: Callable[..., Grasps]) -> bool:
+    """True when ``func`` names ``obstacles`` as a keyword parameter."""
+    try:
+        sig = inspect.signature(func)
+    except (TypeError, ValueError):
+        return False
+    par = sig.parameters.get("obstacles")
+    return par is not None and par.kind in (inspect.Parameter.KEYWORD_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)

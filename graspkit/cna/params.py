@@ -436,6 +436,11 @@ class PincherParams:
     support_tolerance : float
         Points within this distance (m) of the tangent plane count as material under the
         footprint (a wrinkled cloth is not flat).
+    soft_max_depth : float
+        With ``soft`` (the default for the Pincher), the pinch depth comes from the robust pinch
+        map (:func:`graspkit.robust.soft_pinch`) instead of ``pinch_depth``, but never deeper
+        than this (m): 2 cm, twice Baxter's 1 cm error along the approach (thesis 5.3).  Deeper
+        only buries the fingers in a thick soft item.
     """
 
     pinch_depth: float = 0.01
@@ -443,9 +448,11 @@ class PincherParams:
     footprint_radius: float | None = None
     min_footprint_coverage: float = 0.75
     support_tolerance: float = 0.012
+    soft_max_depth: float = 0.02
 
     def __post_init__(self) -> None:
         _positive("PincherParams", "pinch_depth", self.pinch_depth, allow_zero=True)
+        _positive("PincherParams", "soft_max_depth", self.soft_max_depth, allow_zero=True)
         if self.width is not None:
             _positive("PincherParams", "width", self.width)
         if self.footprint_radius is not None:

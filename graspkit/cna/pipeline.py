@@ -40,6 +40,8 @@ from .candidates import (comfortable_frames, default_roll_reference, near_centro
                          shape_centroid, thin_candidates)
 from .gripper_checks import evaluate_tier, tool_geometry
 from .params import CNAParams
+from ..robust.options import POOL_SIZE, RobustOptions, finish_pool, robust_options
+from .soft import soft_depths
 from .shape import ShapeFit, downsample, extract_shape, model_normals, refit_cylinder, remove_support
 
 __all__ = [
@@ -129,6 +131,11 @@ def run_cna(
     up: Any = (0.0, 0.0, 1.0),
     rng: None | int | np.random.Generator = None,
     params: CNAParams | None = None,
+    obstacles: Any = None,
+    imprecision: Any = (0.01, 2.0),
+    rank: str = "robust",
+    mass: float | None = None,
+    soft: bool | None = None,
     **kwargs: Any,
 ) -> CNAResult:
     """Run the whole CNA chain and keep the intermediates.
@@ -143,6 +150,8 @@ def run_cna(
     spec = get_gripper(gripper)
     up = check_up(up)
     rng = as_rng(rng)
+    opts = robust_options(obstacles, imprecision, rank, mass, soft)
+    soft_on = not spec.is_suction and (True if opts.soft is None else bool(opts.soft))
     timing: dict[str, float] = {}
     t0 = time.perf_counter()
 
@@ -222,20 +231,31 @@ def run_cna(
 
     tier, gr = chosen
     approach = gr["approach"]
-    rot = comfortable_frames(approach, up, reference, p.roll.roll_offset_deg)
     contact = gr["position"]
     positions = contact
-    if not spec.is_suction and p.pincher.pinch_depth:
+    tiers = np.full(len(contact), tier, dtype=np.int64)
+    floor_h = support_level if p.stow.tote is None else float(np.asarray(p.stow.tote.origin) @ up)
+    if soft_on:
+        # the robust pinch map: each candidate at its cell's depth, and the thickest spots join the pool
+        positions, spots, tops = soft_depths(pts, contact, approach, spec, up=up, floor_height=floor_h,
+                                             imprecision=opts.imprecision, max_depth=p.pincher.soft_max_depth, rng=rng)
+        gr = _with_spots(gr, tops, up)
+        approach = np.concatenate([approach, np.repeat(-up[None], len(spots), axis=0)])
+        contact = np.concatenate([contact, tops])
+        positions = np.concatenate([positions, spots])
+        tiers = np.concatenate([tiers, np.full(len(spots), _SPOT_TIER, dtype=np.int64)])
+    elif not spec.is_suction and p.pincher.pinch_depth:
         # push the fingertips into the material, never below the segment's lowest part
         descent = np.maximum(-(approach @ up), 1e-3)
         room = (contact @ up - support_level - _FLOOR_CLEARANCE) / descent
         depth = np.clip(room, 0.0, p.pincher.pinch_depth)
         positions = contact + depth[:, None] * approach
+    rot = comfortable_frames(approach, up, reference, p.roll.roll_offset_deg)
     score, thesis_score, com = score_grasps(positions, approach, up=up, x_axis=reference, params=p,
                                             seal=gr["seal"], center_of_mass=seg_centroid, patch_radius=geo["rim"])
     if tier == 2:  # relaxed grasps rank by their least violation of the gripper test first
-        score = score - gr["violation"] * geo["rim"]
-    order = np.argsort(-score, kind="stable")[: p.centroid.max_grasps]
+        score = score - np.nan_to_num(gr["violation"]) * geo["rim"]
+    order = np.argsort(-score, kind="stable")[:POOL_SIZE]
     poses = pose_from_rt(rot[order], positions[order])
     if spec.is_suction:
         widths = np.full(len(order), np.nan)
@@ -254,7 +274,7 @@ def run_cna(
         "com_offset": com[order],
         "thesis_score": thesis_score[order],
         "wall": gr["wall"][order],
-        "tier": np.full(len(order), tier, dtype=np.int64),
+        "tier": tiers[order],
         "point_index": gr["point_index"][order],
     }
     lap("poses_scoring")
@@ -275,8 +295,31 @@ def run_cna(
     }
     if relaxed:
         info["relaxed"] = f"no candidate passed the gripper test, best effort returned: {relaxed}"
-    grasps = Grasps.from_poses(poses, score[order], widths, method=_METHOD, gripper=spec.name, meta=meta, info=info)
+    info["soft"] = bool(soft_on)
+    pool = Grasps.from_poses(poses, score[order], widths, method=_METHOD, gripper=spec.name, meta=meta, info=info)
+    grasps = finish_pool(pool, pts, spec, opts, up=up, rng=rng, max_grasps=p.centroid.max_grasps, soft=soft_on,
+                         floor_height=floor_h)
+    lap("robust")
     return CNAResult(grasps, pts, fit, centroid, cand_all, nrm_all, ok_all, p, timing)
+
+
+#: ``meta["tier"]`` of a pinch spot that the soft-item map added to the pool.
+_SPOT_TIER = 3
+
+
+def _with_spots(gr: dict, tops: np.ndarray, up: np.ndarray) -> dict:
+    """CNA's per-candidate arrays extended by the pinch-map spots (no patch test: NaN, or -1 for indices)."""
+    n = len(tops)
+    out = dict(gr)
+    for key, v in gr.items():
+        if not isinstance(v, np.ndarray) or v.ndim == 0:
+            continue
+        fill = -1 if np.issubdtype(v.dtype, np.integer) else (False if v.dtype == bool else np.nan)
+        out[key] = np.concatenate([v, np.full((n,) + v.shape[1:], fill, dtype=v.dtype)])
+    out["surface_normal"] = np.concatenate([gr["surface_normal"], np.repeat(up[None], n, axis=0)])
+    out["seal"] = np.concatenate([gr["seal"], np.ones(n)])
+    out["wall"] = np.concatenate([gr["wall"], np.zeros(n, dtype=gr["wall"].dtype)])  # planar: a top-down pinch
+    return out
 
 
 #: The Pincher's push-down never takes the fingertips closer than this to the segment's lowest part (m).
@@ -290,6 +333,11 @@ def plan_cna(
     up: Any = (0.0, 0.0, 1.0),
     rng: None | int | np.random.Generator = None,
     params: CNAParams | None = None,
+    obstacles: Any = None,
+    imprecision: Any = (0.01, 2.0),
+    rank: str = "robust",
+    mass: float | None = None,
+    soft: bool | None = None,
     **kwargs: Any,
 ) -> Grasps:
     """Plan suction or pinch grasps with the Centroid Normals Approach.
@@ -334,4 +382,5 @@ def plan_cna(
     ----------
     Thesis section 3.1.3 (Figures 3.7-3.9, Eqs. 3.7-3.14), sections 5.2-5.3.
     """
-    return run_cna(cloud, gripper=gripper, up=up, rng=rng, params=params, **kwargs).grasps
+    return run_cna(cloud, gripper=gripper, up=up, rng=rng, params=params, obstacles=obstacles, imprecision=imprecision,
+                   rank=rank, mass=mass, soft=soft, **kwargs).grasps

@@ -36,9 +36,11 @@ def _check_frames(g):
 
 # -- the four synthetic cases of the issue -------------------------------------------------------
 def test_book_flat_gives_a_vertical_grasp_near_the_face_centre(book):
-    g = plan_cna(book, rng=0)
+    g = plan_cna(book, rng=0, rank="nominal")
     assert len(g) > 5 and g.method == "cna" and g.gripper == "vacuum"
-    assert np.all(np.diff(g.scores) <= 0)  # best first
+    assert np.all(np.diff(g.scores) <= 0)  # best first by the planner's own score
+    r = plan_cna(book, rng=0)  # the default: by p_success, best first
+    assert np.all(np.diff(np.round(r.meta["p_success"], 3)) <= 0) and r.info["ranking"] == "robust"
     best = g[0]
     assert _angle_deg(best.approach, -UP) < 3
     assert np.linalg.norm(best.position[:2] - [0.10, 0.05]) < 0.02
@@ -140,11 +142,18 @@ def test_pincher_pinches_a_cloth_at_its_centre_with_the_max_opening():
     xy = gen.uniform(-0.5, 0.5, (20000, 2)) * [0.3, 0.25]
     z = 0.01 + 0.004 * np.sin(xy[:, 0] * 40) * np.cos(xy[:, 1] * 30)  # a wrinkled face cloth
     cloth = np.column_stack([xy, z]) + gen.normal(0, 0.0008, (20000, 3))
-    g = graspkit.plan_grasps(cloth, method="cna", gripper="pincher", rng=0)
-    assert len(g) and g.gripper == "pincher"
+    g = graspkit.plan_grasps(cloth, method="cna", gripper="pincher", rng=0, soft=False, rank="nominal")
+    assert len(g) and g.gripper == "pincher" and g.info["soft"] is False
     assert np.all(g.widths == pytest.approx(graspkit.PINCHER.max_opening))
     assert np.linalg.norm(g[0].position[:2]) < 0.03
     assert _angle_deg(g[0].approach, -UP) < 25
+    s = graspkit.plan_grasps(cloth, method="cna", gripper="pincher", rng=0)  # default: the soft pinch map
+    assert s.info["soft"] is True and s.meta["p_success"][0] >= g.meta["p_success"][0]
+    from graspkit.cna.params import DownsampleParams
+    from graspkit.cna.pipeline import downsample
+
+    floor = np.percentile(downsample(cloth, DownsampleParams())[:, 2], 1.0)  # CNA's support under the segment
+    assert np.all(s.positions[:, 2] >= floor + 0.003 - 1e-9)  # tips 3 mm above the support
 
 
 def test_vacuum_rejects_a_strip_narrower_than_the_cup():
@@ -196,7 +205,7 @@ def test_comfortable_frames_handle_an_approach_along_the_reference():
 
 
 def test_thesis_scoring_is_minus_eq_3_14(book):
-    g = plan_cna(book, scoring="thesis", rng=0)
+    g = plan_cna(book, scoring="thesis", rng=0, rank="nominal")
     assert np.allclose(g.scores, g.meta["thesis_score"])
     assert np.all(np.diff(g.scores) <= 0)
     q = plan_cna(book, rng=0)
@@ -327,7 +336,7 @@ def test_grasps_are_equivariant_under_rigid_transforms(q, t):
     """
     R = matrix_from_quat_xyzw(np.asarray(q))
     t = np.asarray(t)
-    kw = dict(leaf_size=0.0, candidate_spacing=0.0, rng=5)
+    kw = dict(leaf_size=0.0, candidate_spacing=0.0, rng=5, rank="nominal")
     a = plan_cna(_SMALL_BOOK, up=UP, roll_reference=(1, 0, 0), **kw)
     b = plan_cna(_SMALL_BOOK @ R.T + t, up=R @ UP, roll_reference=tuple(R @ [1.0, 0, 0]), **kw)
     assert len(a) == len(b) > 0

@@ -42,7 +42,8 @@ def _check(points, grasps, up, gripper):
     d, _ = cKDTree(points).query(grasps.meta["contact"])
     assert d.max() <= ON_SURFACE_TOL
     depth = np.einsum("mi,mi->m", grasps.positions - grasps.meta["contact"], grasps.approaches)
-    assert np.all((depth >= -1e-9) & (depth <= (0.01 if gripper == "pincher" else 0.0) + 1e-9))
+    # the Pincher's soft pinch goes at most soft_max_depth (2 cm) down, along an approach within 45 deg of -up
+    assert np.all((depth >= -1e-9) & (depth <= (0.02 / np.cos(np.pi / 4) if gripper == "pincher" else 0.0) + 1e-9))
     assert np.all(np.degrees(np.arccos(-(grasps.approaches @ up))) <= 45 + 1e-6)  # pick mode tilt limit
     if gripper == "vacuum":
         assert _raw_patch_rms(points, grasps).max() <= PATCH_RMS_TOL
