@@ -32,6 +32,7 @@ from .detect import HAFResult, detect
 from .features import FeatureSet, default_features
 from .grid import HeightGrids, height_grids
 from .params import HAFDetectParams, HAFGridParams, split_params
+from ..robust.options import POOL_SIZE, finish_pool, robust_options
 
 __all__ = ["plan_haf", "run_haf", "plot", "plot_haf", "load_model", "HAFGridParams", "HAFDetectParams", "HAFModel",
            "HAFClassifier", "FeatureSet", "HeightGrids", "HAFResult", "height_grids", "MODEL_FILES"]
@@ -83,12 +84,19 @@ def run_haf(
     up: Any = (0.0, 0.0, 1.0),
     model: HAFModel | str | Path | None = None,
     features: FeatureSet | str | Path | None = None,
+    rng: Any = None,
+    obstacles: Any = None,
+    imprecision: Any = (0.01, 2.0),
+    rank: str = "robust",
+    mass: float | None = None,
+    soft: bool | None = None,
     **params: Any,
 ) -> HAFResult:
     """HAF with all intermediate results (grids, tested cells, SVM values) for plots.
 
     Parameters are those of :func:`plan_haf`.
     """
+    opts = robust_options(obstacles, imprecision, rank, mass, soft)
     spec = get_gripper(gripper)
     if spec.kind != "parallel":
         raise InvalidParameterError(f"HAF plans two-finger grasps; gripper {spec.name!r} is {spec.kind!r}")
@@ -101,8 +109,16 @@ def run_haf(
     pts = as_points(cloud, name="points")
     from .._validate import check_up
 
-    grids = height_grids(pts, grid_p, up=check_up(up))
-    return detect(grids, m, f, spec, search_area=grid_p.search_area, params=det_p)
+    from .._validate import as_rng
+
+    upv = check_up(up)
+    gen = as_rng(rng)
+    grids = height_grids(pts, grid_p, up=upv)
+    res = detect(grids, m, f, spec, search_area=grid_p.search_area, params=det_p, pool=max(POOL_SIZE, det_p.top_k))
+    if len(res.grasps):
+        res.grasps = finish_pool(res.grasps, pts, spec, opts, up=upv, rng=gen, max_grasps=det_p.top_k,
+                                 soft=bool(opts.soft))
+    return res
 
 
 def plan_haf(
@@ -113,9 +129,14 @@ def plan_haf(
     rng: Any = None,
     model: HAFModel | str | Path | None = None,
     features: FeatureSet | str | Path | None = None,
+    obstacles: Any = None,
+    imprecision: Any = (0.01, 2.0),
+    rank: str = "robust",
+    mass: float | None = None,
+    soft: bool | None = None,
     **params: Any,
 ) -> Grasps:
-    """Top-down two-finger grasps by Height Accumulated Features and an SVM.
+    """Top-down two-finger grasps by Height Accumulated Features and an SVM, ranked by ``p_success``.
 
     Parameters
     ----------
@@ -126,10 +147,16 @@ def plan_haf(
         (``pincher`` 3.5 cm, ``wide`` 8.5 cm).
     up : (3,) float
         Direction against gravity; grasps approach along ``-up`` unless ``approach`` is given.
-    rng : ignored
-        HAF is deterministic.
+    rng : None, int or Generator
+        Seeds the pose perturbations of ``p_success`` (detection itself is deterministic).
     model, features : optional
         A model / feature set or the path of one (default: the shipped files).
+    obstacles, imprecision, rank, mass, soft
+        The robust keywords of :func:`graspkit.plan_grasps`.  The best windows after non-maximum
+        suppression (up to 200) are passed through :func:`graspkit.robust.rank_robust`: the
+        grasps whose swept hand hits ``obstacles`` are dropped, the rest sorted by ``p_success``
+        (ties by the smoothed SVM value), and the ``top_k`` best returned.  ``soft`` defaults to
+        False.
     **params
         Fields of :class:`HAFGridParams` (``grid_shape``, ``cell_size``, ``roll_step_deg``,
         ``approach``, ``search_center``, ``search_area``, ``base_height``...) and of
@@ -139,10 +166,13 @@ def plan_haf(
     -------
     Grasps
         Best first: x = closing direction of the roll, z = approach, position at the fingertip
-        height; ``meta`` holds ``roll``, ``cell``, ``grasp_height``, ``svm_value``.  Empty with a
-        reason when no window scores above ``min_score``.
+        height; ``meta`` holds ``roll``, ``cell``, ``grasp_height``, ``svm_value`` and
+        ``p_success``.  When no window scores above ``min_score`` (the SVM is unsure), the best
+        windows are returned anyway, with ``info["unsure"]`` True and ``info["note"]``; empty with
+        a reason when no window has material between the fingers, or every hand hits an obstacle.
     """
-    return run_haf(cloud, gripper=gripper, up=up, model=model, features=features, **params).grasps
+    return run_haf(cloud, gripper=gripper, up=up, model=model, features=features, rng=rng, obstacles=obstacles,
+                   imprecision=imprecision, rank=rank, mass=mass, soft=soft, **params).grasps
 
 
 def plot(cloud: PointsLike, path: str | Path, *, gripper: str | GripperSpec | None = None, up: Any = (0.0, 0.0, 1.0),

@@ -202,6 +202,7 @@ def detect(
     search_area: tuple[float, float],
     params: HAFDetectParams | None = None,
     method: str = "haf",
+    pool: int | None = None,
 ) -> HAFResult:
     """Run the classifier over the tested windows of all rolls and turn the best cells into grasps.
 
@@ -218,12 +219,18 @@ def detect(
     search_area : (2,) float
         Search rectangle (m) of the grid parameters.
     params : HAFDetectParams, optional
+    pool : int, optional
+        How many grasps to keep after non-maximum suppression (default ``top_k``): a planner that
+        re-ranks them by ``p_success`` asks for more than it returns.
 
     Returns
     -------
     HAFResult
-        With ``grasps`` best first (empty, with a reason, when no window scores above
-        ``min_score``).
+        With ``grasps`` best first.  When no window scores above ``min_score`` (the SVM is
+        unsure), the best windows with material between the fingers are returned anyway, by
+        smoothed SVM value, with ``info["unsure"]`` True and ``info["note"]`` saying so, as
+        haf_grasping does; empty, with a reason, only when no window has material between the
+        fingers.
     """
     p = params or HAFDetectParams()
     t0 = time.perf_counter()
@@ -242,13 +249,22 @@ def detect(
     smoothed = smooth_values(values, tested, p)
     cells, vals, lengths = rank_cells(smoothed, p.tie_tol)
     top = top_between_fingers(grids, gripper)
-    keep = (vals > p.min_score) & (top[cells[:, 0], cells[:, 1], cells[:, 2]] >= p.min_top_height)
+    material = top[cells[:, 0], cells[:, 1], cells[:, 2]] >= p.min_top_height
+    keep = (vals > p.min_score) & material
+    info["unsure"] = False
+    if not keep.any() and material.any():
+        # the SVM is unsure: its best windows with material between the fingers, as haf_grasping does
+        keep = material
+        info["unsure"] = True
+        info["best_value"] = float(vals[material].max())
+        info["note"] = (f"no window scored above min_score={p.min_score}; the best windows with material "
+                        f"between the fingers are returned")
     cells, vals, lengths = cells[keep], vals[keep], lengths[keep]
     info["time_s"] = time.perf_counter() - t0
     if not len(cells):
         info["best_value"] = float(np.nanmax(smoothed[np.isfinite(smoothed)])) if np.isfinite(smoothed).any() else None
-        g = Grasps.empty(f"no window scored above min_score={p.min_score} for gripper {gripper.name!r} "
-                         f"with material between the fingers", method=method, gripper=gripper.name, **info)
+        g = Grasps.empty(f"no window for gripper {gripper.name!r} has material between the fingers",
+                         method=method, gripper=gripper.name, **info)
         return HAFResult(grids, tested, values, smoothed, g)
     heights = grasp_heights(grids, gripper, p, top)
     cr, ci, cj = cells.T
@@ -258,7 +274,8 @@ def detect(
     roll_deg = np.rad2deg(grids.rolls[cr]) % 180.0
     alive = np.ones(len(cells), dtype=bool)
     chosen: list[int] = []
-    while len(chosen) < p.top_k and alive.any():
+    n_keep = int(pool) if pool is not None else int(p.top_k)
+    while len(chosen) < n_keep and alive.any():
         k = int(np.argmax(alive))
         chosen.append(k)
         d = np.linalg.norm(pos - pos[k], axis=1)

@@ -85,18 +85,23 @@ def test_bar_gives_grasp_closing_across_it(yaw: float) -> None:
     assert abs(rel @ bar_axis[:2]) <= 0.075
     assert 0.0 < best.position[2] < 0.04
     assert best.width == pytest.approx(PINCHER.max_opening)
-    assert np.all(np.diff(g.scores) <= 0)
+    assert np.all(np.diff(np.round(g.meta["p_success"], 3)) <= 0)  # ranked by the chance of success
+    n = graspkit.plan_grasps(pts, method="haf", gripper="pincher", rank="nominal")
+    assert np.all(np.diff(n.scores) <= 0)  # the SVM's own order
 
 
 def test_wide_box_no_pincher_grasp_but_wide_grasp() -> None:
     """A 10 cm long, 6 cm wide box: too wide for the 3.5 cm Pincher either way, fine for 8.5 cm."""
     yaw = 0.2
     pts = height_field_cloud([box((0.0, 0.0), (0.10, 0.06, 0.05), yaw)], table=False, rng=1)
-    g = graspkit.plan_grasps(pts, method="haf", gripper="pincher")
-    assert len(g) == 0 and g.reason
-    w = graspkit.plan_grasps(pts, method="haf", gripper="wide")
-    assert len(w) >= 1
-    # the wide grasp is over the box and closes across its 6 cm width
+    g = graspkit.plan_grasps(pts, method="haf", gripper="pincher", rng=0)
+    # the SVM is unsure: its best windows come back, flagged, and none is likely to hold
+    assert g.info["unsure"] is True and "min_score" in g.info["note"]
+    w = graspkit.plan_grasps(pts, method="haf", gripper="wide", rng=0)
+    assert len(w) >= 1 and w.info["unsure"] is False
+    assert g.meta["p_success"].max() < w.meta["p_success"].max()
+    w = graspkit.plan_grasps(pts, method="haf", gripper="wide", rng=0, rank="nominal")
+    # the SVM's best wide grasp is over the box and closes across its 6 cm width
     assert np.abs(w.positions[0, :2]).max() <= 0.05
     across = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
     assert abs(w[0].closing @ across) > np.cos(np.deg2rad(20))
@@ -111,7 +116,7 @@ def test_two_bars_both_found_best_first() -> None:
     assert on.all()
     sides = np.sign(g.positions[:, 1])
     assert {-1.0, 1.0} <= set(sides.tolist())
-    assert np.all(np.diff(g.scores) <= 0)
+    assert np.all(np.diff(np.round(g.meta["p_success"], 3)) <= 0)
 
 
 def test_result_fields_and_params() -> None:
