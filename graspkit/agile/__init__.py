@@ -31,6 +31,7 @@ from ..grasp import Grasps
 from ..grippers import PINCHER, GripperSpec, get_gripper
 from .classifier import AgileClassifier, AgileModel
 from .detect import AgileResult, detect
+from ..robust.options import finish_pool, robust_options
 from .params import (AntipodalParams, CandidateParams, DescriptorParams, DetectParams, FrameParams,
                      HandleParams, split_params)
 
@@ -70,6 +71,11 @@ def run_agile(
     up: Any = (0.0, 0.0, 1.0),
     rng: Any = None,
     model: AgileModel | str | Path | None = None,
+    obstacles: Any = None,
+    imprecision: Any = (0.01, 2.0),
+    rank: str = "robust",
+    mass: float | None = None,
+    soft: bool | None = None,
     **params: Any,
 ) -> AgileResult:
     """AGILE with all intermediate results (frames, hands, antipodal labels, SVM values, handles).
@@ -78,6 +84,7 @@ def run_agile(
     """
     from .._validate import as_rng
 
+    opts = robust_options(obstacles, imprecision, rank, mass, soft)
     spec = get_gripper(gripper)
     if spec.kind != "parallel":
         raise InvalidParameterError(f"AGILE plans two-finger grasps; gripper {spec.name!r} is {spec.kind!r}")
@@ -95,8 +102,13 @@ def run_agile(
     from .._validate import check_up
 
     upv = check_up(up)
-    return detect(c, spec, m, up=upv, rng=as_rng(rng), frame_params=fp, candidate_params=cp, antipodal_params=ap,
-                  descriptor_params=dsp, handle_params=hp, detect_params=dp)
+    gen = as_rng(rng)
+    res = detect(c, spec, m, up=upv, rng=gen, frame_params=fp, candidate_params=cp, antipodal_params=ap,
+                 descriptor_params=dsp, handle_params=hp, detect_params=dp)
+    if len(res.grasps):
+        res.grasps = finish_pool(res.grasps, res.search.points, spec, opts, up=upv, rng=gen,
+                                 max_grasps=dp.max_grasps, soft=bool(opts.soft))
+    return res
 
 
 def plan_agile(
@@ -106,9 +118,14 @@ def plan_agile(
     up: Any = (0.0, 0.0, 1.0),
     rng: Any = None,
     model: AgileModel | str | Path | None = None,
+    obstacles: Any = None,
+    imprecision: Any = (0.01, 2.0),
+    rank: str = "robust",
+    mass: float | None = None,
+    soft: bool | None = None,
     **params: Any,
 ) -> Grasps:
-    """6-DoF two-finger grasps by antipodal hand search, HOG + SVM, and handles.
+    """6-DoF two-finger grasps by antipodal hand search, HOG + SVM, and handles, ranked by ``p_success``.
 
     Parameters
     ----------
@@ -123,6 +140,13 @@ def plan_agile(
         Seeds the sampling: the same seed gives the same grasps.
     model : AgileModel or path, optional
         A model instead of the shipped one.
+    obstacles, imprecision, rank, mass, soft
+        The robust keywords of :func:`graspkit.plan_grasps`.  The ranked hands (up to
+        ``max_grasps``, 200) go through :func:`graspkit.robust.rank_robust` once: every hand whose
+        whole swept tool (the Pincher's 35 cm fingers, palm and wrist, from 10 cm back) hits
+        ``obstacles`` is dropped, not ranked, so a tilted or side approach is kept only where it
+        clears the tote; the rest are sorted by ``p_success``, ties by the AGILE score.
+        ``soft`` defaults to False.
     **params
         Fields of :class:`DetectParams` (``num_samples`` = 2000, ``voxel_size``, ``viewpoint``,
         ``min_score``, ``antipodal_filter``, ``workspace``, ``max_approach_angle_deg``,
@@ -135,13 +159,16 @@ def plan_agile(
     Grasps
         Handles first, then single hands by SVM value; x = closing, z = approach into the
         object, origin = midpoint between the fingertips, ``widths`` = enclosed extent;
-        ``meta["handle_id"]`` (-1 for single hands).  Empty with a reason when no hand passes.
+        ``meta["handle_id"]`` (-1 for single hands) and ``meta["p_success"]``;
+        ``info["dropped"]`` counts the hands dropped by obstacle collisions.  Empty with a reason
+        when no hand passes.
 
     References
     ----------
     Thesis section 3.1.2.
     """
-    return run_agile(cloud, gripper=gripper, up=up, rng=rng, model=model, **params).grasps
+    return run_agile(cloud, gripper=gripper, up=up, rng=rng, model=model, obstacles=obstacles, imprecision=imprecision,
+                     rank=rank, mass=mass, soft=soft, **params).grasps
 
 
 def plot(cloud: PointsLike, path: str | Path, *, gripper: str | GripperSpec | None = None, up: Any = (0.0, 0.0, 1.0),

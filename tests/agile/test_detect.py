@@ -16,7 +16,7 @@ from ._shapes import box_cloud, points_in_hand
 def test_handle_cylinder_gives_hands_across_it_and_a_handle(handle_cylinder) -> None:
     pts, _ = handle_cylinder
     g = graspkit.plan_grasps(pts, method="agile", gripper="pincher", rng=0, viewpoint=(1.0, 0.0, 0.0),
-                             num_samples=600)
+                             num_samples=600, rank="nominal")  # the planner's own order: handles first
     assert len(g) > 0 and g.method == "agile" and g.gripper == "pincher"
     axis = np.array([0.0, 0.0, 1.0])
     assert np.median(np.abs(g.poses[:, :3, 1] @ axis)) > 0.95  # hand axis along the cylinder
@@ -28,8 +28,11 @@ def test_handle_cylinder_gives_hands_across_it_and_a_handle(handle_cylinder) -> 
     assert np.all(hid[:first_single] >= 0) and np.all(hid[first_single:] < 0)  # handles first
     assert np.all(np.diff(g.scores[:first_single]) <= 1e-12) and np.all(np.diff(g.scores[first_single:]) <= 1e-12)
     assert np.all((g.widths > 0.01) & (g.widths <= PINCHER.max_opening))
-    res = run_agile(pts, gripper="pincher", rng=0, viewpoint=(1.0, 0.0, 0.0), num_samples=600)
+    res = run_agile(pts, gripper="pincher", rng=0, viewpoint=(1.0, 0.0, 0.0), num_samples=600, rank="nominal")
     np.testing.assert_array_equal(res.grasps.poses, g.poses)
+    r = graspkit.plan_grasps(pts, method="agile", gripper="pincher", rng=0, viewpoint=(1.0, 0.0, 0.0),
+                             num_samples=600)  # the default: by p_success, ties by the AGILE score
+    assert np.all(np.diff(np.round(r.meta["p_success"], 3)) <= 0) and len(r) == len(g)
     inside = points_in_hand(g.poses, res.search.hand_points, res.search.hands.geometry)
     assert inside.max() == 0
 
