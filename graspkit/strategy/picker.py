@@ -15,7 +15,9 @@ from typing import Any, Callable, Protocol, Sequence
 import numpy as np
 
 from ..cloud.types import PointsLike, as_cloud
+from ..errors import GraspkitError
 from ..grasp import Grasps
+from ..grippers import get_gripper
 from .._validate import as_rng
 from ..planners import plan_grasps
 from .table import DEFAULT_STRATEGIES, Strategy, StrategyTable
@@ -59,11 +61,19 @@ class PickPlan:
         The strategy that produced ``grasps``.
     trace : list of TraceEntry
         Every strategy tried, in order.
+    fallback : list of Strategy
+        The strategies after the one that worked, in order: the thesis's "try picking it up more
+        than once" (section 4.1.4) retries with the next one when the pick fails.
+    softness : float or None
+        For an unnamed item without a selector: how soft or porous the segment looks
+        (:func:`graspkit.strategy.features.softness`), in [0, 1].
     """
 
     grasps: Grasps
     strategy: Strategy | None
     trace: list[TraceEntry] = field(default_factory=list)
+    fallback: list[Strategy] = field(default_factory=list)
+    softness: float | None = None
 
     @property
     def ok(self) -> bool:
@@ -89,8 +99,10 @@ class Picker:
     table : StrategyTable, optional
         Per-item strategies; the thesis's Table 4.7 by default.
     selector : Selector, optional
-        Ranks strategies for ``item=None``.  Without one, the thesis's default order
-        (CNA+vacuum, CNA+Pincher, HAF+Pincher) is used.
+        Ranks strategies for ``item=None``.  Without one, the thesis's strategies (CNA+vacuum,
+        CNA+Pincher, HAF+Pincher) are tried, the first two in the order of their best
+        ``p_success``, the vacuum's discounted by how soft or porous the segment looks (see
+        :meth:`plan`).
     reachability : callable, optional
         ``f(grasps, strategy) -> (kept, rejected)``; e.g. :meth:`Picker.baxter_reachability`.
         A strategy whose grasps are all rejected falls back to the next one.
@@ -135,8 +147,19 @@ class Picker:
             return list(self.selector.rank(points))
         return list(DEFAULT_STRATEGIES)
 
-    def plan(self, points: PointsLike, item: str | None = None) -> PickPlan:
+    def plan(self, points: PointsLike, item: str | None = None, *, obstacles: Any = None,
+             imprecision: Any = (0.01, 2.0)) -> PickPlan:
         """Run the strategies in order until one gives a (reachable) grasp.
+
+        With no item name and no selector, the two first-priority strategies (CNA with the
+        vacuum, CNA with the Pincher) are both planned, and the one whose best grasp has the
+        higher chance of success goes first.  The suction model sees the seal only in geometry
+        (a porous or film-wrapped item seals on the screen and leaks in reality), so the
+        vacuum's chance is multiplied by ``1 - softness``, where ``softness`` in [0, 1] says how
+        soft or porous the segment looks (:func:`graspkit.strategy.features.softness`: local
+        roughness, the residual of the best plane, and the share of holes inside the
+        footprint's hull).  The other strategies follow in the thesis's order.  A named item
+        that the catalog passport marks deformable is planned with ``soft=True``.
 
         Parameters
         ----------
@@ -144,18 +167,40 @@ class Picker:
             The item's segment.
         item : str, optional
             Official ARC'17 name; ``None`` lets the selector choose.
+        obstacles : (M, 3) float, optional
+            The rest of the frame (tote walls and floor, neighbours), passed to every planner.
+        imprecision : (float, float)
+            RMS position (m) and rotation (deg) error of the arm, passed to every planner.
         """
+        from ..robust.options import robust_options
+
         cloud = as_cloud(points)
+        robust_options(obstacles, imprecision)  # bad values raise before any planning
+        robust: dict[str, Any] = {}
+        if obstacles is not None:
+            robust["obstacles"] = obstacles
+        if tuple(float(v) for v in imprecision) != (0.01, 2.0):
+            robust["imprecision"] = imprecision
+        if item is not None and _deformable(item):
+            robust["soft"] = True
         strategies = self.strategies_for(cloud, item)
         trace: list[TraceEntry] = []
         if not strategies:
             why = self.table.no_grasp_reason(item) if item else None
             reason = f"no strategy for item {item!r}" + (f" ({why})" if why else "")
             return PickPlan(Grasps.empty(reason), None, trace)
-        for strategy in strategies:
+        done: dict[int, tuple[Grasps, float]] = {}
+        soft_score = None
+        if item is None and self.selector is None:
+            strategies, done, soft_score = self._compare(cloud, strategies, robust)
+        for k, strategy in enumerate(strategies):
+            if k in done:
+                grasps, dt = done[k]
+            else:
+                t0 = time.perf_counter()
+                grasps = self._run(cloud, strategy, robust)
+                dt = time.perf_counter() - t0
             t0 = time.perf_counter()
-            grasps = plan_grasps(cloud, method=strategy.planner, gripper=strategy.gripper, rng=self.rng,
-                                 up=self.up, **dict(strategy.params))
             reason = grasps.reason if not len(grasps) else None
             kept = grasps
             if len(grasps) and self.reachability is not None:
@@ -164,11 +209,53 @@ class Picker:
                     reasons = rejected.meta.get("reject_reason")
                     common = _most_common(reasons) if reasons is not None and len(reasons) else "unknown"
                     reason = f"grasp not reachable ({common})"
-            trace.append(TraceEntry(strategy, len(grasps), len(kept), reason, time.perf_counter() - t0))
+            trace.append(TraceEntry(strategy, len(grasps), len(kept), reason, dt + time.perf_counter() - t0))
             if len(kept):
-                return PickPlan(kept, strategy, trace)
+                return PickPlan(kept, strategy, trace, list(strategies[k + 1:]), soft_score)
         last = "; ".join(f"{t.strategy.label}: {t.reason}" for t in trace)
-        return PickPlan(Grasps.empty(f"every strategy failed ({last})"), None, trace)
+        return PickPlan(Grasps.empty(f"every strategy failed ({last})"), None, trace, [], soft_score)
+
+    def _run(self, cloud: Any, strategy: Strategy, robust: dict[str, Any]) -> Grasps:
+        return plan_grasps(cloud, method=strategy.planner, gripper=strategy.gripper, rng=self.rng, up=self.up,
+                           **robust, **dict(strategy.params))
+
+    def _compare(self, cloud: Any, strategies: list[Strategy], robust: dict[str, Any]
+                 ) -> tuple[list[Strategy], dict[int, tuple[Grasps, float]], float | None]:
+        """Order the first strategy of each gripper by best ``p_success`` (the vacuum's discounted by softness)."""
+        from .features import softness
+
+        firsts: dict[str, int] = {}
+        for k, s in enumerate(strategies):
+            firsts.setdefault(get_gripper(s.gripper).kind, k)
+        if len(firsts) < 2:
+            return strategies, {}, None
+        done: dict[int, tuple[Grasps, float]] = {}
+        best: dict[int, float] = {}
+        for k in sorted(firsts.values()):  # two planner calls, one per gripper
+            t0 = time.perf_counter()
+            g = self._run(cloud, strategies[k], robust)
+            done[k] = (g, time.perf_counter() - t0)
+            p = g.meta.get("p_success")
+            best[k] = float(np.max(p)) if p is not None and len(p) else 0.0
+        try:
+            soft = softness(cloud.points, up=self.up)[0] if len(cloud.points) >= 10 else 0.0
+        except GraspkitError:
+            soft = 0.0
+        value = {k: best[k] * (1.0 - soft) if get_gripper(strategies[k].gripper).is_suction else best[k]
+                 for k in best}
+        first = max(sorted(value), key=lambda k: value[k])  # ties keep the thesis's order
+        order = [first] + [k for k in range(len(strategies)) if k != first]
+        return [strategies[k] for k in order], {order.index(k): v for k, v in done.items()}, soft
+
+
+def _deformable(item: str) -> bool:
+    """True when the catalog passport of ``item`` says it is deformable (False for unknown names)."""
+    from ..scene.catalog import get_item
+
+    try:
+        return bool(get_item(item).deformable)
+    except GraspkitError:
+        return False
 
 
 def _most_common(values: np.ndarray) -> str:

@@ -51,7 +51,10 @@ def test_first_working_strategy_stops_the_search(planned):
     results[("cna", "vacuum")] = 2
     results[("haf", "pincher")] = 5
     plan = Picker(rng=0).plan(CLOUD)
-    assert len(calls) == 1 and plan.grasps.gripper == "vacuum" and len(plan.trace) == 1
+    # the two first-priority strategies are compared (no p_success here: the thesis's order stays)
+    assert [(c[0], c[1]) for c in calls] == [("cna", "vacuum"), ("cna", "pincher")]
+    assert plan.grasps.gripper == "vacuum" and len(plan.trace) == 1
+    assert plan.fallback == list(DEFAULT_STRATEGIES[1:])  # try twice: the next strategy stays in the plan
 
 
 def test_a_named_item_uses_its_table_row_and_a_selector_is_ignored(planned):
@@ -115,3 +118,30 @@ def test_an_item_with_no_strategy_is_an_empty_plan_without_planning(planned):
     item = next(n for n in table.items if not table.strategies(n))  # thesis Table 4.6 items
     plan = Picker(table, rng=0).plan(CLOUD, item=item)
     assert not plan.ok and calls == [] and f"no strategy for item {item!r}" in plan.reason
+
+
+def test_unnamed_item_goes_to_the_gripper_with_the_better_p_success(planned, monkeypatch):
+    calls, results = planned
+    results[("cna", "vacuum")] = 2
+    results[("cna", "pincher")] = 2
+    chance = {"vacuum": 0.5, "pincher": 0.8}
+    inner = picker_module.plan_grasps
+
+    def with_p(cloud, *, method, gripper, rng, up, **params):
+        g = inner(cloud, method=method, gripper=gripper, rng=rng, up=up, **params)
+        return g.with_meta(p_success=np.full(len(g), chance[gripper])) if len(g) else g
+
+    monkeypatch.setattr(picker_module, "plan_grasps", with_p)
+    plan = Picker(rng=0).plan(CLOUD)
+    assert plan.strategy.gripper == "pincher" and plan.fallback[0].gripper == "vacuum"
+    assert [t.strategy.gripper for t in plan.trace] == ["pincher"] and len(calls) == 2
+
+
+def test_picker_passes_obstacles_and_imprecision_to_the_planners(planned):
+    calls, results = planned
+    results[("cna", "vacuum")] = 1
+    wall = np.zeros((5, 3))
+    Picker(rng=0).plan(CLOUD, obstacles=wall, imprecision=(0.02, 3.0))
+    assert all(c[2]["obstacles"] is wall and c[2]["imprecision"] == (0.02, 3.0) for c in calls)
+    with pytest.raises(Exception, match="imprecision"):
+        Picker(rng=0).plan(CLOUD, imprecision=(-1.0, 2.0))
