@@ -19,7 +19,7 @@ import numpy as np
 
 from ._validate import as_rng, check_up
 from .cloud.types import PointsLike, as_cloud
-from .errors import InvalidParameterError, UnknownMethodError
+from .errors import InvalidParameterError, UnknownMethodError, warnings_once_per_call
 from .grasp import Grasps
 from .grippers import GripperSpec, get_gripper
 
@@ -97,13 +97,18 @@ def available_planners() -> list[str]:
     return names
 
 
+#: The default ``up`` (robot or world frame, z up); compared by identity, so that an explicit
+#: ``(0, 0, 1)`` is told apart from the default.
+_DEFAULT_UP = (0.0, 0.0, 1.0)
+
+
 def plan_grasps(
     points: PointsLike,
     method: str = "cna",
     gripper: str | GripperSpec | None = None,
     *,
     rng: None | int | np.random.Generator = None,
-    up: Any = (0.0, 0.0, 1.0),
+    up: Any = _DEFAULT_UP,
     obstacles: Any = None,
     imprecision: Any = (0.01, 2.0),
     rank: str = "robust",
@@ -123,8 +128,12 @@ def plan_grasps(
         ``"vacuum"`` or ``"pincher"`` (or a custom spec).  Defaults per method.
     rng : None, int or numpy Generator
         Seed for stochastic stages; the same seed gives the same grasps.
-    up : (3,) float
-        Direction against gravity in the cloud's frame.
+    up : (3,) float or "auto"
+        Direction against gravity in the cloud's frame; default ``(0, 0, 1)`` (robot or world
+        frame, z up).  ``"auto"`` takes it from the cloud's support plane
+        (:func:`graspkit.cloud.gravity.estimate_up`) and records it in ``info["up"]``, with
+        ``info["up_source"] = "auto"``.  With the default on a cloud that looks camera-framed, a
+        :class:`~graspkit.errors.FrameWarning` names the fix.
     obstacles : (M, 3) float, optional
         The observed points that are not the item (tote walls and floor, neighbours), in the
         frame of ``points`` (m).  A grasp whose swept tool (pre-grasp 10 cm back to the grasp,
@@ -153,7 +162,7 @@ def plan_grasps(
 
     func = get_planner(method)
     spec = get_gripper(gripper if gripper is not None else DEFAULT_GRIPPER.get(method.lower(), "pincher"))
-    cloud = as_cloud(points)
+    cloud_in = points
     opts = RobustOptions(obstacles, imprecision, rank, mass, soft)
     if _takes_robust(func):
         robust = {"obstacles": opts.obstacles, "imprecision": opts.imprecision, "rank": opts.rank, "mass": opts.mass,
@@ -163,7 +172,15 @@ def plan_grasps(
         robust = {k: v for k, v in (("obstacles", obstacles), ("imprecision", imprecision), ("rank", rank),
                                     ("mass", mass), ("soft", soft))
                   if (v is not None if k == "obstacles" else getattr(opts, k) != getattr(default, k))}
-    return func(cloud, gripper=spec, up=check_up(up), rng=as_rng(rng), **robust, **params)
+    from .cloud.gravity import resolve_up
+
+    with warnings_once_per_call():  # each warning category at most once per call
+        cloud = as_cloud(cloud_in)
+        up_vec, up_info = resolve_up(cloud, up, check_up, is_default=up is _DEFAULT_UP)
+        grasps = func(cloud, gripper=spec, up=up_vec, rng=as_rng(rng), **robust, **params)
+    grasps.info.update(up_info)
+    grasps.info.update(getattr(cloud, "header", None) or {})  # a bag cloud's frame_id and stamp
+    return grasps
 
 
 def _takes_robust(func: Callable[..., Grasps]) -> bool:
