@@ -126,7 +126,8 @@ def test_the_controls_replan_and_filter(cloud):
         viewer.method_dd.value, viewer.gripper_dd.value = "haf", "wide"
         replanned = viewer.replan_now()
         assert replanned.method == "haf" and replanned.gripper == "wide" and len(viewer._handles) == min(len(replanned), 100)
-        assert "score" in viewer.colour_bar.content and "linear-gradient" in viewer.colour_bar.content
+        # the planners now give p_success, which the viewer colours by
+        assert "p_success" in viewer.colour_bar.content and "linear-gradient" in viewer.colour_bar.content
         viewer._select(0)
         assert '"orientation"' in viewer.details.content and "grasp 0" in viewer.details.content
     finally:
