@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 import time
 from importlib import resources
 from pathlib import Path
@@ -66,6 +67,7 @@ def progress_printer() -> Callable[[str], None]:
     t0 = time.perf_counter()
 
     def say(msg: str) -> None:
-        print(f"[{time.perf_counter() - t0:7.1f} s] {msg}", flush=True)
+        sys.stdout.write(f"[{time.perf_counter() - t0:7.1f} s] {msg}\n")
+        sys.stdout.flush()
 
     return say
