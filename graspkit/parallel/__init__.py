@@ -13,7 +13,7 @@ Results stream to an append-only JSONL journal (``journal=``) as tasks finish, a
 skips the tasks already in it.  See ``docs/scaling.md``.
 """
 
-from .executor import check_workers, run_tasks, task_seeds
+from .executor import check_workers, run_tasks, task_rngs, task_seeds
 from .journal import Journal, read_journal
 
-__all__ = ["run_tasks", "task_seeds", "check_workers", "Journal", "read_journal"]
+__all__ = ["run_tasks", "task_seeds", "task_rngs", "check_workers", "Journal", "read_journal"]

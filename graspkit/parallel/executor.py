@@ -32,7 +32,7 @@ import numpy as np
 from ..errors import InvalidParameterError, MissingDependencyError
 from .journal import Journal
 
-__all__ = ["run_tasks", "task_seeds", "check_workers"]
+__all__ = ["run_tasks", "task_seeds", "task_rngs", "check_workers"]
 
 _SHARED: dict[str, Any] = {}  # worker side: the shared input of each pool, by token
 
@@ -47,6 +47,18 @@ def task_seeds(seed: int | np.random.SeedSequence, n: int) -> list[np.random.See
         raise InvalidParameterError(f"n must be a non-negative integer, got {n!r}")
     ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     return ss.spawn(int(n))
+
+
+def task_rngs(seed: np.random.SeedSequence, n: int) -> list[np.random.Generator]:
+    """``n`` generators of one task: those of ``seed.spawn(n)``, without changing ``seed``.
+
+    ``seed.spawn`` counts the children it gave, so calling it twice on one task's sequence (in
+    this process, where the task is not a copy) would give other children; this does not.
+    """
+    if not isinstance(seed, np.random.SeedSequence):
+        raise InvalidParameterError(f"seed must be a numpy.random.SeedSequence, got {type(seed).__name__}")
+    return [np.random.default_rng(np.random.SeedSequence(seed.entropy, spawn_key=(*seed.spawn_key, j)))
+            for j in range(int(n))]
 
 
 def _positive_int(name: str, value: Any) -> int:

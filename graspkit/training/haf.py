@@ -40,6 +40,8 @@ from ..haf.detect import detect
 from ..haf.features import FeatureSet, generate_pool, select_features
 from ..haf.grid import height_grids
 from ..haf.params import HAFDetectParams, HAFGridParams
+from ..parallel import check_workers
+from .haf_tasks import task_windows
 from .haf_windows import Episode, WindowSet, balance, collect_windows, scene_episodes, synthetic_episodes
 
 __all__ = ["detection_scores", "train_haf", "top1_precision"]
@@ -98,6 +100,9 @@ def train_haf(
     neg_per_cloud: int = 500,
     classifier: dict[str, Any] | None = None,
     episodes: Iterable[Episode] | None = None,
+    seeding: str = "tasks",
+    workers: int = 1,
+    scheduler: Any = None,
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Regenerate ``haf_features.npz`` and ``haf_svm_<gripper>.npz`` (+ sidecars) in ``out_dir``.
@@ -122,6 +127,14 @@ def train_haf(
         Keyword arguments of :class:`HAFClassifier`.
     episodes : iterable of Episode, optional
         Use these clouds instead of generating them (step 1's source).
+    seeding : {"tasks", "sequential"}
+        ``"tasks"``: every scene draws from its own seed (:func:`graspkit.training.haf_tasks.task_windows`),
+        so the scenes run on any executor with the same result.  ``"sequential"``: all scenes
+        draw in turn from one generator, in this process (the seeding of the files shipped
+        before scenes were tasks; their sidecars' ``command`` says so).
+    workers, scheduler :
+        Where the scenes are rendered and labelled (:func:`graspkit.parallel.run_tasks`); the
+        files are the same for every choice.
 
     Returns
     -------
@@ -133,17 +146,29 @@ def train_haf(
     out.mkdir(parents=True, exist_ok=True)
     if labels not in ("outcome", "geometric"):
         raise InvalidParameterError(f"labels must be 'outcome' or 'geometric', got {labels!r}")
+    parallel = check_workers(workers) > 1 or scheduler is not None
+    if seeding not in ("tasks", "sequential"):
+        raise InvalidParameterError(f"seeding must be 'tasks' or 'sequential', got {seeding!r}")
+    if seeding == "sequential" and parallel:
+        raise InvalidParameterError(f"seeding='sequential' runs in this process only (workers=1, no scheduler), "
+                                    f"got workers={workers!r}, scheduler={scheduler!r}; use seeding='tasks'")
     t_start = time.perf_counter()
     ss = np.random.SeedSequence(seed)
-    r_scenes, r_collect, r_pool, r_select, r_balance = (np.random.default_rng(x) for x in ss.spawn(5))
+    kids = ss.spawn(6)  # the first five as before scenes were tasks; the sixth seeds the scene tasks
+    r_scenes, r_collect, r_pool, r_select, r_balance = (np.random.default_rng(x) for x in kids[:5])
     timing: dict[str, float] = {}
 
     # 1) labelled windows (the only step that knows the label source)
-    if episodes is None:
-        say(f"rendering {n_scenes} scenes and labelling windows with the {labels} labels")
-        episodes = (scene_episodes(n_scenes, r_scenes) if labels == "outcome"
-                    else synthetic_episodes(n_scenes, r_scenes))
-    sets, tests = collect_windows(episodes, grippers, neg_per_cloud=neg_per_cloud, rng=r_collect)
+    if episodes is None and seeding == "tasks":
+        say(f"rendering {n_scenes} scenes and labelling windows with the {labels} labels (one task per scene)")
+        sets, tests = task_windows(n_scenes, grippers, kids[5], labels=labels, neg_per_cloud=neg_per_cloud,
+                                   workers=workers, scheduler=scheduler, progress=say)
+    else:
+        if episodes is None:
+            say(f"rendering {n_scenes} scenes and labelling windows with the {labels} labels")
+            episodes = (scene_episodes(n_scenes, r_scenes) if labels == "outcome"
+                        else synthetic_episodes(n_scenes, r_scenes))
+        sets, tests = collect_windows(episodes, grippers, neg_per_cloud=neg_per_cloud, rng=r_collect)
     timing["windows_s"] = time.perf_counter() - t_start
     for name, ws in sets.items():
         say(f"{name}: {ws.info['windows_tested']} windows tested, {ws.info['positives_all']} positive; "
@@ -168,7 +193,8 @@ def train_haf(
     features, fscores = select_features(pool, sel_lat, sel_lab, n_select, rng=r_select)
     timing["selection_s"] = time.perf_counter() - t0
     say(f"selected {len(features)} of {len(pool)} candidate features by F-score")
-    command = f"graspkit train haf --seed {seed} --scenes {n_scenes} --labels {labels}"
+    command = f"graspkit train haf --seed {seed} --scenes {n_scenes} --labels {labels}" + (
+        " --seeding sequential" if seeding == "sequential" else "")
     feat_meta = {"pool_size": len(pool), "n_selected": len(features), "seed": seed,
                  "fscore_min": float(fscores.min()), "fscore_max": float(fscores.max()),
                  "n_regions": {str(k): int((features.n_regions == k).sum()) for k in (2, 3, 4)},

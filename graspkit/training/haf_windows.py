@@ -30,8 +30,9 @@ from ..haf.features import window_lattices
 from ..haf.grid import HeightGrids, height_grids
 from ..haf.params import HAFDetectParams, HAFGridParams
 
-__all__ = ["WindowSet", "Episode", "geometric_labels", "windows_from_cloud", "synthetic_episodes", "scene_episodes",
-           "collect_windows", "balance"]
+__all__ = ["WindowSet", "Episode", "geometric_labels", "windows_from_cloud", "synthetic_episodes", "synthetic_episode",
+           "scene_episodes", "scene_episode", "episode_pools", "outcome_labeller", "geometric_labeller",
+           "cloud_windows", "collect_windows", "balance"]
 
 
 #: A labeller: ``(grids, roll, row, col, poses) -> (M,) bool``.
@@ -175,7 +176,8 @@ def balance(ws: WindowSet, max_windows: int, pos_fraction: float = 0.5,
     return ws.take(np.sort(idx))
 
 
-def _geometric_labeller(det_params: HAFDetectParams) -> EpisodeLabeller:
+def geometric_labeller(det_params: HAFDetectParams) -> EpisodeLabeller:
+    """The :func:`geometric_labels` labeller of an episode."""
     def lab(grids: HeightGrids, r: np.ndarray, i: np.ndarray, j: np.ndarray, poses: np.ndarray,
             gripper: GripperSpec) -> np.ndarray:
         return geometric_labels(grids, r, i, j, gripper, det_params)
@@ -186,14 +188,20 @@ def synthetic_episodes(n_scenes: int, rng: None | int | np.random.Generator = No
                        det_params: HAFDetectParams | None = None) -> Iterator[Episode]:
     """Random synthetic table scenes with geometric labels (no simulator needed)."""
     from .._validate import as_rng
-    from ..haf.synthetic import height_field_cloud, random_scene
 
     g = as_rng(rng)
-    lab = _geometric_labeller(det_params or HAFDetectParams())
+    lab = geometric_labeller(det_params or HAFDetectParams())
     for s in range(int(n_scenes)):
-        objs = random_scene(g)
-        pts = height_field_cloud(objs, noise=0.001, table=bool(g.random() < 0.5), dropout=0.2, rng=g)
-        yield Episode(pts, lab, s, SPLITS[s % len(SPLITS)], {"objects": [o.kind for o in objs]})
+        yield synthetic_episode(s, g, lab)
+
+
+def synthetic_episode(s: int, g: np.random.Generator, lab: EpisodeLabeller) -> Episode:
+    """Scene ``s`` of :func:`synthetic_episodes`, drawn from ``g``."""
+    from ..haf.synthetic import height_field_cloud, random_scene
+
+    objs = random_scene(g)
+    pts = height_field_cloud(objs, noise=0.001, table=bool(g.random() < 0.5), dropout=0.2, rng=g)
+    return Episode(pts, lab, s, SPLITS[s % len(SPLITS)], {"objects": [o.kind for o in objs]})
 
 
 def scene_episodes(n_scenes: int, rng: None | int | np.random.Generator = None, *,
@@ -204,7 +212,9 @@ def scene_episodes(n_scenes: int, rng: None | int | np.random.Generator = None, 
 
     Scenes come from :func:`graspkit.training.data.sample_scenes` (rendered with sensor noise,
     the target's segment with leakage, as the vision pipeline hands it over).  Labels are
-    :func:`graspkit.training.data.label_grasps` of the target (no robot imprecision).
+    :func:`graspkit.training.data.label_grasps` of the target (no robot imprecision).  Every scene
+    and its labels draw from the one generator ``rng`` in turn (the scenes are not independent
+    tasks; :func:`scene_episode` with one generator per scene is).
 
     Parameters
     ----------
@@ -227,42 +237,117 @@ def scene_episodes(n_scenes: int, rng: None | int | np.random.Generator = None, 
         grasps at the edge of a feasible region would fail on the robot anyway; without this the
         SVM learns them as much as the robust centres.  ``robust_trials=0`` keeps nominal labels.
     """
-    from .data import label_grasps, sample_scenes, scene_world
-    from ..evaluate.trials import ImprecisionParams, perturb_poses
     from .._validate import as_rng
-    from ..scene.catalog import load_catalog
 
     g = as_rng(rng)
+    pools = episode_pools(items, focus)
+    for s in range(int(n_scenes)):
+        ep = scene_episode(s, g, g, pools, focus_share=focus_share, clutter=clutter, robust_trials=robust_trials,
+                           robust_min_rate=robust_min_rate)
+        if ep is not None:
+            yield ep[0]
+
+
+def episode_pools(items: Sequence[str] | str | None = None,
+                  focus: Sequence[str] | None = None) -> tuple[list[str], list[str]]:
+    """The item pool and the focus pool of :func:`scene_episodes` (see there)."""
+    from ..scene.catalog import load_catalog
+
     cat = load_catalog()
     pool_items = list(items) if items is not None else sorted(n for n, s in cat.items() if not s.deformable)
     focus_items = list(focus) if focus is not None else sorted(
         n for n in pool_items if not cat[n].deformable
         and (cat[n].pincher or sorted(cat[n].dimensions_m)[1] <= 0.035))
-    for s in range(int(n_scenes)):
-        pool = focus_items if (focus_items and g.random() < focus_share) else pool_items
-        ts = next(iter(sample_scenes(pool, 1, rng=g, clutter=clutter)), None)
-        if ts is None:
-            continue
-        scene, _, seg, k = ts
-        cache: dict[str, Any] = {}
+    return pool_items, focus_items
 
-        def lab(grids: HeightGrids, r: np.ndarray, i: np.ndarray, j: np.ndarray, poses: np.ndarray,
-                gripper: GripperSpec, _scene: Any = scene, _k: int = k, _cache: dict = cache) -> np.ndarray:
-            if "world" not in _cache:
-                _cache["world"] = scene_world(_scene, _k)
-            ok = np.asarray(label_grasps(_scene, _k, poses, gripper, world=_cache["world"])[0], dtype=bool)
-            if robust_trials > 0 and ok.any():
-                pos = np.flatnonzero(ok)
-                executed = perturb_poses(np.repeat(poses[pos], robust_trials, axis=0), ImprecisionParams(), rng=g)
-                again = label_grasps(_scene, _k, executed, gripper, world=_cache["world"])[0]
-                rate = np.asarray(again, dtype=float).reshape(len(pos), robust_trials).mean(axis=1)
-                ok[pos[rate < robust_min_rate]] = False
-            return ok
 
-        pts = np.asarray(seg.points if hasattr(seg, "points") else seg)
-        pts = pts[np.isfinite(pts).all(axis=1)]
-        yield Episode(pts, lab, s, SPLITS[s % len(SPLITS)],
-                      {"target": scene.items[k].name, "items": [it.name for it in scene.items]})
+def outcome_labeller(scene: Any, k: int, rng: np.random.Generator, *, robust_trials: int = 6,
+                     robust_min_rate: float = 0.34) -> EpisodeLabeller:
+    """The outcome-model labeller of item ``k`` of ``scene`` (robot imprecision drawn from ``rng``)."""
+    from .data import label_grasps, scene_world
+    from ..evaluate.trials import ImprecisionParams, perturb_poses
+
+    cache: dict[str, Any] = {}
+
+    def lab(grids: HeightGrids, r: np.ndarray, i: np.ndarray, j: np.ndarray, poses: np.ndarray,
+            gripper: GripperSpec) -> np.ndarray:
+        if "world" not in cache:
+            cache["world"] = scene_world(scene, k)
+        ok = np.asarray(label_grasps(scene, k, poses, gripper, world=cache["world"])[0], dtype=bool)
+        if robust_trials > 0 and ok.any():
+            pos = np.flatnonzero(ok)
+            executed = perturb_poses(np.repeat(poses[pos], robust_trials, axis=0), ImprecisionParams(), rng=rng)
+            again = label_grasps(scene, k, executed, gripper, world=cache["world"])[0]
+            rate = np.asarray(again, dtype=float).reshape(len(pos), robust_trials).mean(axis=1)
+            ok[pos[rate < robust_min_rate]] = False
+        return ok
+    return lab
+
+
+def scene_episode(s: int, g: np.random.Generator, label_rng: np.random.Generator,
+                  pools: tuple[list[str], list[str]], *, focus_share: float = 0.6, clutter: tuple[int, int] = (1, 2),
+                  robust_trials: int = 6, robust_min_rate: float = 0.34) -> tuple[Episode, Any, int] | None:
+    """Scene ``s`` of :func:`scene_episodes`: drawn from ``g``, its labels' imprecision from ``label_rng``.
+
+    ``pools`` is :func:`episode_pools`.  Returns ``(episode, scene, target index)``, or None when
+    no target with enough points was rendered.
+    """
+    from .data import sample_scenes
+
+    pool_items, focus_items = pools
+    pool = focus_items if (focus_items and g.random() < focus_share) else pool_items
+    ts = next(iter(sample_scenes(pool, 1, rng=g, clutter=clutter)), None)
+    if ts is None:
+        return None
+    scene, _, seg, k = ts
+    lab = outcome_labeller(scene, k, label_rng, robust_trials=robust_trials, robust_min_rate=robust_min_rate)
+    pts = np.asarray(seg.points if hasattr(seg, "points") else seg)
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    return Episode(pts, lab, s, SPLITS[s % len(SPLITS)],
+                   {"target": scene.items[k].name, "items": [it.name for it in scene.items]}), scene, k
+
+
+def cloud_windows(ep: Episode, specs: Sequence[GripperSpec], g: np.random.Generator, *, cloud: int,
+                  neg_per_cloud: int = 500, grid_params: HAFGridParams | None = None,
+                  det_params: HAFDetectParams | None = None) -> dict[str, tuple[WindowSet, int, int]]:
+    """The kept windows of one cloud for every gripper, with its windows tested and positive.
+
+    One step of :func:`collect_windows` (see there); the negatives kept are drawn from ``g``.
+    Sets ``ep.info["positive_windows"]``.  Empty when the cloud gives no height grid or window.
+
+    Returns
+    -------
+    dict
+        ``{gripper name: (WindowSet, windows tested, positive windows)}``.
+    """
+    gp = grid_params or HAFGridParams()
+    dp = det_params or HAFDetectParams()
+    try:
+        grids = height_grids(ep.points, gp)
+    except GraspkitError:
+        return {}
+    tested = evaluated_windows(grids, gp.search_area, dp)
+    r, i, j = np.nonzero(tested)
+    if not len(r):
+        return {}
+    labels = {}
+    for spec in specs:
+        poses = cell_poses(grids, r, i, j, grasp_heights(grids, spec, dp)[r, i, j])
+        labels[spec.name] = np.asarray(ep.labeller(grids, r, i, j, poses, spec), dtype=bool)
+    ep.info["positive_windows"] = {name: int(v.sum()) for name, v in labels.items()}
+    any_pos = np.logical_or.reduce(list(labels.values()))
+    # hard negatives: tested windows within the smoothing footprint (and +-1 roll) of a positive
+    pos_grid = np.zeros(grids.shape, dtype=bool)
+    pos_grid[r[any_pos], i[any_pos], j[any_pos]] = True
+    near = ndimage.binary_dilation(pos_grid, structure=np.ones((3, 5, 9), dtype=bool))[r, i, j] & ~any_pos
+    hard = np.flatnonzero(near)
+    hard = g.choice(hard, min(len(hard), neg_per_cloud), replace=False)
+    neg = np.setdiff1d(np.flatnonzero(~any_pos), hard)
+    keep = np.sort(np.concatenate([np.flatnonzero(any_pos), hard,
+                                   g.choice(neg, min(len(neg), neg_per_cloud), replace=False)]))
+    lat = window_lattices(grids.integral, r[keep], i[keep], j[keep]).astype(np.float32)
+    return {spec.name: (WindowSet(lat, labels[spec.name][keep], np.full(len(keep), ep.group), np.full(len(keep), cloud)),
+                        len(r), int(labels[spec.name].sum())) for spec in specs}
 
 
 def collect_windows(episodes: Iterable[Episode], grippers: Sequence[str | GripperSpec], *,
@@ -292,35 +377,11 @@ def collect_windows(episodes: Iterable[Episode], grippers: Sequence[str | Grippe
         split_of[ep.group] = ep.split
         if ep.split == "test" and keep_test:
             tests.append(ep)
-        try:
-            grids = height_grids(ep.points, gp)
-        except GraspkitError:
-            continue
-        tested = evaluated_windows(grids, gp.search_area, dp)
-        r, i, j = np.nonzero(tested)
-        if not len(r):
-            continue
-        labels = {}
-        for spec in specs:
-            poses = cell_poses(grids, r, i, j, grasp_heights(grids, spec, dp)[r, i, j])
-            labels[spec.name] = np.asarray(ep.labeller(grids, r, i, j, poses, spec), dtype=bool)
-            totals[spec.name][0] += len(r)
-            totals[spec.name][1] += int(labels[spec.name].sum())
-        ep.info["positive_windows"] = {name: int(v.sum()) for name, v in labels.items()}
-        any_pos = np.logical_or.reduce(list(labels.values()))
-        # hard negatives: tested windows within the smoothing footprint (and +-1 roll) of a positive
-        pos_grid = np.zeros(grids.shape, dtype=bool)
-        pos_grid[r[any_pos], i[any_pos], j[any_pos]] = True
-        near = ndimage.binary_dilation(pos_grid, structure=np.ones((3, 5, 9), dtype=bool))[r, i, j] & ~any_pos
-        hard = np.flatnonzero(near)
-        hard = g.choice(hard, min(len(hard), neg_per_cloud), replace=False)
-        neg = np.setdiff1d(np.flatnonzero(~any_pos), hard)
-        keep = np.sort(np.concatenate([np.flatnonzero(any_pos), hard,
-                                       g.choice(neg, min(len(neg), neg_per_cloud), replace=False)]))
-        lat = window_lattices(grids.integral, r[keep], i[keep], j[keep]).astype(np.float32)
-        for spec in specs:
-            out[spec.name].append(WindowSet(lat, labels[spec.name][keep], np.full(len(keep), ep.group),
-                                            np.full(len(keep), c)))
+        got = cloud_windows(ep, specs, g, cloud=c, neg_per_cloud=neg_per_cloud, grid_params=gp, det_params=dp)
+        for name, (ws, tested, positive) in got.items():
+            out[name].append(ws)
+            totals[name][0] += tested
+            totals[name][1] += positive
     sets = {}
     for spec in specs:
         ws = WindowSet.concatenate(out[spec.name])
