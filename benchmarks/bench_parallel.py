@@ -12,6 +12,10 @@
   overhead is the slope, ``(t(202) - t(2)) / 200``; ``t(2)`` is the fixed cost (a pool's start).
   ``dask2_chunk8`` sends 8 tasks per Dask task (``chunksize=8``).
 
+* ``test_haf_training_data[serial|workers2|dask2]``: the training data of ``graspkit train haf`` for
+  20 scenes (one task per scene: render, outcome labels for two grippers, negatives kept), one round;
+  ``extra_info`` holds the summed task time and its ratio to the wall time.
+
 Run with ``pytest benchmarks/bench_parallel.py --benchmark-columns=min,mean,rounds``.
 """
 
@@ -65,3 +69,26 @@ def test_task_overhead(benchmark, mode, n, cluster, tmp_path):
     # ``max(0, task)``: a no-op task whose function every worker can import (a builtin)
     out = benchmark.pedantic(lambda: run_tasks(max, tasks, shared=0, **kw), rounds=3, iterations=1)
     assert out == tasks
+
+
+HAF_SCENES = 20
+
+
+@pytest.mark.parametrize("mode", ["serial", "workers2", "dask2"])
+def test_haf_training_data(benchmark, mode, cluster):
+    """HAF training data of ``HAF_SCENES`` scenes (render, outcome labels of every tested window for
+    the Pincher and the wide gripper, negatives kept): one task per scene, as ``graspkit train haf``."""
+    from graspkit.training.haf_tasks import scene_tasks, scene_windows
+
+    tasks, shared = scene_tasks(HAF_SCENES, ["pincher", "wide"], 0)
+    kw = {"serial": {}, "workers2": {"workers": 2}, "dask2": {"scheduler": cluster[0]}}[mode]
+    benchmark.extra_info["load_average_1min"] = os.getloadavg()[0]
+    t0 = time.perf_counter()
+    res = benchmark.pedantic(lambda: run_tasks(scene_windows, tasks, shared=shared, **kw), rounds=1, iterations=1)
+    wall = time.perf_counter() - t0
+    task_s = sum(r["task_s"] for r in res if r is not None)
+    benchmark.extra_info.update(tasks=len(tasks), task_s=round(task_s, 2), wall_s=round(wall, 2),
+                                task_over_wall=round(task_s / wall, 3))
+    if mode == "dask2":
+        benchmark.extra_info["cluster_start_s"] = round(cluster[1], 2)
+    assert sum(r is not None for r in res) >= HAF_SCENES - 2

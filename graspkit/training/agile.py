@@ -34,6 +34,7 @@ import numpy as np
 
 from ..errors import InvalidParameterError
 from ..grippers import get_gripper
+from ..parallel import check_workers
 from .._validate import as_rng
 from ..agile.antipodal import FULL_ANTIPODAL, NOT_ANTIPODAL
 from ..agile.classifier import AgileClassifier, binary_scores
@@ -67,29 +68,38 @@ def training_clouds(items: str | Sequence[str], n: int, *, rng: None | int | np.
     spread in azimuth from a random start.  Scenes whose target shows fewer than ``min_points``
     points are skipped.
     """
-    from ..cloud.types import Cloud
     from ..evaluate.trials import resolve_items
-    from ..scene import make_scene, render, segment
-    from ..scene.camera import Camera
 
     g = as_rng(rng)
     names = resolve_items(items)
-    el = np.radians(elevation_deg)
     for _ in range(int(n)):  # one scene per step
-        k = int(g.integers(1, 4))
-        chosen = [names[i] for i in g.choice(len(names), size=k, replace=False)]
-        scene = make_scene(chosen, rng=g, tote=None, clutter=k > 1)
-        idx = int(g.integers(len(scene.items)))
-        target = scene.items[idx].pose[:3, 3]
-        az = g.uniform(0, 2 * np.pi)
-        parts = []
-        for a in az + np.arange(n_views) * (2 * np.pi / n_views):
-            pos = target + distance * np.array([np.cos(el) * np.cos(a), np.cos(el) * np.sin(a), np.sin(el)])
-            frame = render(scene, Camera.from_model("sr300", look_at(pos, target)), rng=g)
-            parts.append(segment(frame, scene.items[idx].label, rng=g).points)
-        pts = np.concatenate(parts)
-        if len(pts) >= min_points:
-            yield Cloud(pts), scene.items[idx].name
+        got = training_cloud(names, g, n_views=n_views, distance=distance, elevation_deg=elevation_deg,
+                             min_points=min_points)
+        if got is not None:
+            yield got
+
+
+def training_cloud(names: Sequence[str], g: np.random.Generator, *, n_views: int = 4, distance: float = 0.6,
+                   elevation_deg: float = 45.0, min_points: int = 100) -> tuple[Any, str] | None:
+    """One scene of :func:`training_clouds`, drawn from ``g``: ``(cloud, item name)`` or None (too few points)."""
+    from ..cloud.types import Cloud
+    from ..scene import make_scene, render, segment
+    from ..scene.camera import Camera
+
+    el = np.radians(elevation_deg)
+    k = int(g.integers(1, 4))
+    chosen = [names[i] for i in g.choice(len(names), size=k, replace=False)]
+    scene = make_scene(chosen, rng=g, tote=None, clutter=k > 1)
+    idx = int(g.integers(len(scene.items)))
+    target = scene.items[idx].pose[:3, 3]
+    az = g.uniform(0, 2 * np.pi)
+    parts = []
+    for a in az + np.arange(n_views) * (2 * np.pi / n_views):
+        pos = target + distance * np.array([np.cos(el) * np.cos(a), np.cos(el) * np.sin(a), np.sin(el)])
+        frame = render(scene, Camera.from_model("sr300", look_at(pos, target)), rng=g)
+        parts.append(segment(frame, scene.items[idx].label, rng=g).points)
+    pts = np.concatenate(parts)
+    return (Cloud(pts), scene.items[idx].name) if len(pts) >= min_points else None
 
 
 def hand_dataset(
@@ -117,22 +127,15 @@ def hand_dataset(
     xs, ys, gs = [], [], []
     totals = np.zeros(4, dtype=np.int64)
     drawn: list[str] = []
-    dp = DetectParams(num_samples=num_samples)
     for s, (cloud, name) in enumerate(training_clouds(items, n_scenes, rng=g)):  # one scene per step
-        search = find_hands(cloud, spec, up=np.array([0.0, 0.0, 1.0]), rng=g, detect_params=dp)
-        lab = search.antipodal
-        totals += [len(lab), (lab == FULL_ANTIPODAL).sum(), (lab == 1).sum(), (lab == NOT_ANTIPODAL).sum()]
+        x, y, counts = scene_hands(cloud, spec, g, num_samples=num_samples, max_per_scene=max_per_scene,
+                                   descriptor=dp_desc)
+        totals += counts
         drawn.append(name)
-        pos, neg = np.flatnonzero(lab == FULL_ANTIPODAL), np.flatnonzero(lab == NOT_ANTIPODAL)
-        n_pos = min(len(pos), max_per_scene // 2)
-        n_neg = min(len(neg), max_per_scene - n_pos)
-        keep = np.concatenate([g.choice(pos, n_pos, replace=False), g.choice(neg, n_neg, replace=False)])
-        if not len(keep):
-            continue
-        hands = search.hands.take(np.sort(keep))
-        xs.append(hand_descriptors(hands, dp_desc))
-        ys.append(search.antipodal[np.sort(keep)] == FULL_ANTIPODAL)
-        gs.append(np.full(len(keep), s))
+        if len(y):
+            xs.append(x)
+            ys.append(y)
+            gs.append(np.full(len(y), s))
         if progress is not None and (s + 1) % 10 == 0:
             progress(f"{spec.name}: {s + 1}/{n_scenes} scenes, {sum(len(y) for y in ys)} hands")
     if not xs:
@@ -141,6 +144,26 @@ def hand_dataset(
             "counts": {"candidates": int(totals[0]), "full_antipodal": int(totals[1]),
                        "half_antipodal": int(totals[2]), "not_antipodal": int(totals[3])},
             "items": sorted(set(drawn))}
+
+
+def scene_hands(cloud: Any, spec: Any, g: np.random.Generator, *, num_samples: int = 300, max_per_scene: int = 300,
+                descriptor: DescriptorParams | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The hands kept on one cloud: descriptors ``(M, F)`` float32, labels ``(M,)`` bool and the
+    counts ``(4,)`` int (candidates, full, half, not antipodal); hands and the kept ones drawn from ``g``."""
+    dp = DetectParams(num_samples=num_samples)
+    search = find_hands(cloud, spec, up=np.array([0.0, 0.0, 1.0]), rng=g, detect_params=dp)
+    lab = search.antipodal
+    counts = np.array([len(lab), (lab == FULL_ANTIPODAL).sum(), (lab == 1).sum(), (lab == NOT_ANTIPODAL).sum()],
+                      dtype=np.int64)
+    pos, neg = np.flatnonzero(lab == FULL_ANTIPODAL), np.flatnonzero(lab == NOT_ANTIPODAL)
+    n_pos = min(len(pos), max_per_scene // 2)
+    n_neg = min(len(neg), max_per_scene - n_pos)
+    keep = np.concatenate([g.choice(pos, n_pos, replace=False), g.choice(neg, n_neg, replace=False)])
+    if not len(keep):
+        return np.zeros((0, 0), np.float32), np.zeros(0, bool), counts
+    hands = search.hands.take(np.sort(keep))
+    return (hand_descriptors(hands, descriptor or DescriptorParams()),
+            search.antipodal[np.sort(keep)] == FULL_ANTIPODAL, counts)
 
 
 def _split(groups: np.ndarray, fraction: float, rng: np.random.Generator) -> np.ndarray:
@@ -161,6 +184,11 @@ def train_agile(
     c_values: Sequence[float] = (0.001, 0.01),
     validation_fraction: float = 0.25,
     items: str | Sequence[str] | None = None,
+    seeding: str = "tasks",
+    workers: int = 1,
+    scheduler: Any = None,
+    journal: str | Path | None = None,
+    resume: bool = False,
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Regenerate ``agile_svm_<gripper>.npz`` (+ sidecars) in ``out_dir`` from a seed.
@@ -186,28 +214,65 @@ def train_agile(
     items : "all", "compatible", list or comma-separated str, optional
         Items the scenes draw from; default: the items thesis Table 4.1 marks graspable by the
         Pincher for the Pincher (most others are wider than its 3.5 cm), all items otherwise.
+    seeding : {"tasks", "sequential"}
+        ``"tasks"``: every scene draws from its own seed and the scenes of all grippers run as one
+        batch of tasks (:func:`graspkit.training.agile_tasks.task_hand_datasets`), with the same
+        files on every executor.  ``"sequential"``: each gripper's scenes draw in turn from one
+        generator, in this process (the seeding of the files shipped before scenes were tasks;
+        their sidecars' ``command`` says so).
+    workers, scheduler :
+        Where the scenes run (:func:`graspkit.parallel.run_tasks`); the files are the same for every choice.
+    journal, resume :
+        A JSONL journal of the finished scenes, and whether to resume it (skip the scenes in it).
 
     Returns
     -------
     dict
         Per gripper: the sidecar written.
     """
+    from ..evaluate.trials import resolve_items
+    from .agile_tasks import task_hand_datasets
+
+    parallel = check_workers(workers) > 1 or scheduler is not None
+    if seeding not in ("tasks", "sequential"):
+        raise InvalidParameterError(f"seeding must be 'tasks' or 'sequential', got {seeding!r}")
+    if seeding == "sequential" and (parallel or resume):
+        raise InvalidParameterError(f"seeding='sequential' runs in this process only, without a journal (workers=1, "
+                                    f"no scheduler, resume=False), got workers={workers!r}, scheduler={scheduler!r}, "
+                                    f"resume={resume!r}; use seeding='tasks'")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     report: dict[str, Any] = {"models": {}}
     t_all = time.perf_counter()
-    for k, name in enumerate(grippers):
-        t0 = time.perf_counter()
-        spec = get_gripper(name)
-        g = np.random.default_rng([seed, k])
+    specs = [get_gripper(name) for name in grippers]
+    uses = []
+    for spec in specs:
         use = items if items is not None else ("compatible" if spec.name == "pincher" else "all")
-        if use == "compatible":
-            from ..evaluate.trials import resolve_items
-
-            use = resolve_items("compatible", spec)
-        data = hand_dataset(n_scenes, spec.name, rng=g, items=use, num_samples=num_samples,
-                            max_per_scene=max_per_scene, progress=progress)
-        t_data = time.perf_counter() - t0
+        uses.append(resolve_items("compatible", spec) if use == "compatible" else use)
+    command = f"graspkit train agile --seed {seed} --scenes {n_scenes} --grippers {' '.join(grippers)}" + (
+        " --seeding sequential" if seeding == "sequential" else "")
+    batch: list[dict[str, Any]] = []
+    split_rngs: list[np.random.Generator] = []
+    t_batch = 0.0
+    if seeding == "tasks":  # the scenes of every gripper, one task each, in one batch
+        kids = [np.random.SeedSequence([seed, k]).spawn(2) for k in range(len(specs))]
+        split_rngs = [np.random.default_rng(kk[1]) for kk in kids]
+        fp = f"train agile seed={seed} scenes={n_scenes} samples={num_samples} per_scene={max_per_scene} " + " ".join(
+            f"{sp.name}:{u if isinstance(u, str) else ','.join(u)}" for sp, u in zip(specs, uses))
+        batch = task_hand_datasets([(sp, resolve_items(u)) for sp, u in zip(specs, uses)], n_scenes,
+                                   [kk[0] for kk in kids], num_samples=num_samples, max_per_scene=max_per_scene,
+                                   workers=workers, scheduler=scheduler, journal=journal, resume=resume,
+                                   fingerprint=fp, progress=progress)
+        t_batch = time.perf_counter() - t_all
+    for k, spec in enumerate(specs):
+        t0 = time.perf_counter()
+        if seeding == "tasks":
+            data, g = batch[k], split_rngs[k]
+        else:
+            g = np.random.default_rng([seed, k])
+            data = hand_dataset(n_scenes, spec.name, rng=g, items=uses[k], num_samples=num_samples,
+                                max_per_scene=max_per_scene, progress=progress)
+        t_data = time.perf_counter() - t0 + t_batch
         x, y, groups = data["x"], data["y"], data["groups"]
         va = _split(groups, validation_fraction, g)
         tr = ~va
@@ -224,7 +289,7 @@ def train_agile(
         clf, val = best
         train_sc = binary_scores(y[tr], clf.predict(x[tr]))
         info = {
-            "command": f"graspkit train agile --seed {seed} --scenes {n_scenes} --grippers {' '.join(grippers)}",
+            "command": command,
             "gripper": spec.name, "opening_m": spec.max_opening, "seed": seed,
             "data": {"source": "rendered scenes (graspkit.training.agile.training_clouds: 1-3 ARC'17 items on a "
                                "floor, four SR300 views 45 deg up around the target, sensor noise, "

@@ -1,7 +1,9 @@
 """``graspkit train haf|agile|selector``: regenerate the shipped learned models from a seed.
 
 Each command writes the model files (``.npz``) and their ``.json`` sidecars, whose ``command``
-field is the command line that rebuilds them.
+field is the command line that rebuilds them.  ``--workers N`` / ``--scheduler ADDRESS`` render and
+label the scenes on local processes or a Dask cluster (one seeded task per scene: the files are
+the same as on one process); ``--resume`` continues an interrupted AGILE or selector run.
 
 References
 ----------
@@ -30,7 +32,7 @@ def _cmd_train_haf(args: argparse.Namespace) -> int:
     report = train_haf(out, seed=args.seed, n_scenes=args.scenes, labels=args.labels,
                        grippers=tuple(args.grippers), pool_size=args.pool, n_select=args.select,
                        max_windows=args.max_windows, neg_per_cloud=args.neg_per_cloud, classifier=clf or None,
-                       progress=progress_printer())
+                       seeding=args.seeding, workers=args.workers, scheduler=args.scheduler, progress=progress_printer())
     for name, m in report["models"].items():
         v, t = m["validation"], m["test"]
         print(f"{name:8s} {m['config']}  validation acc {v['accuracy']:.3f} prec {v['precision']:.3f} "
@@ -47,8 +49,13 @@ def _cmd_train_agile(args: argparse.Namespace) -> int:
     from .agile import train_agile
 
     out = Path(args.out) if args.out else package_data_dir()
+    journal = None if args.seeding == "sequential" else out / "agile_tasks.jsonl"
     report = train_agile(out, seed=args.seed, n_scenes=args.scenes, grippers=tuple(args.grippers),
-                         num_samples=args.samples, max_per_scene=args.per_scene, progress=progress_printer())
+                         num_samples=args.samples, max_per_scene=args.per_scene, seeding=args.seeding,
+                         workers=args.workers, scheduler=args.scheduler, journal=journal, resume=args.resume,
+                         progress=progress_printer())
+    if journal is not None:
+        journal.unlink(missing_ok=True)  # the models are written: nothing left to resume
     for name, m in report["models"].items():
         v = m["validation"]
         print(f"{name:8s} C={m['classifier']['C']:<6} hands {m['counts']['hands']:6d}  validation "
@@ -66,14 +73,34 @@ def _cmd_train_selector(args: argparse.Namespace) -> int:
     say = progress_printer()
     out = args.out or default_selector_path()
     items = args.items.split(",") if args.items else None
+    journal = Path(out).with_name(Path(out).stem + "_tasks.jsonl")
     side = train_selector(out, seed=args.seed, attempts=args.attempts, items=items, C=args.C,
-                          data_path=args.data, from_data=args.from_data, progress=say)
+                          data_path=args.data, from_data=args.from_data, workers=args.workers,
+                          scheduler=args.scheduler, journal=journal, resume=args.resume, progress=say)
+    journal.unlink(missing_ok=True)  # the model is written: nothing left to resume
     ev = side["held_out_items_evaluation"]
     print(f"selector written to {out}")
     print(f"held-out items, first-choice success: selector {ev['selector_first_choice']:.1%}, "
           f"Table 4.7 {ev['table_4_7_first_choice']:.1%}, always CNA+vacuum {ev['always_cna_vacuum']:.1%}, "
           f"oracle {ev['oracle_any_strategy']:.1%} ({ev['graspable_segments']} segments)")
     return 0
+
+
+def _add_executor(p: argparse.ArgumentParser, *, seeding: bool, resume: str | None) -> None:
+    p.add_argument("--workers", type=int, default=1,
+                   help="local worker processes for the scenes (default 1: this process); with --scheduler local, "
+                        "the cluster size.  The files are the same for every choice")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run the scenes on a Dask cluster: tcp://host:8786, or 'local' (needs graspkit[distributed])")
+    if seeding:
+        p.add_argument("--seeding", choices=("tasks", "sequential"), default="tasks",
+                       help="tasks: every scene has its own seed (any --workers / --scheduler, same files); "
+                            "sequential: all scenes draw from one generator in this process (how the files "
+                            "shipped before scenes were tasks were made)")
+    if resume:
+        p.add_argument("--resume", action="store_true",
+                       help=f"continue an interrupted run from its journal ({resume}, removed once the files "
+                            f"are written): only the missing scenes are rendered")
 
 
 def _add_haf(train_sub: Any) -> None:
@@ -92,6 +119,7 @@ def _add_haf(train_sub: Any) -> None:
     p.add_argument("--neg-per-cloud", type=int, default=500, help="negative windows kept per cloud")
     p.add_argument("--kernels", nargs="+", choices=("linear", "rbf"), default=None)
     p.add_argument("--report", default=None, metavar="JSON", help="also write the full report here")
+    _add_executor(p, seeding=True, resume=None)
     p.set_defaults(func=_cmd_train_haf)
 
 
@@ -107,6 +135,7 @@ def _add_agile(train_sub: Any) -> None:
     p.add_argument("--per-scene", type=int, default=150, help="hands kept per scene (balanced)")
     p.add_argument("--grippers", nargs="+", default=["pincher", "agile"])
     p.add_argument("--report", default=None, metavar="JSON", help="also write the full report here")
+    _add_executor(p, seeding=True, resume="OUT/agile_tasks.jsonl")
     p.set_defaults(func=_cmd_train_agile)
 
 
@@ -123,6 +152,7 @@ def _add_selector(train_sub: Any) -> None:
     p.add_argument("--out", default=None, help="output .npz (default: the package's data folder)")
     p.add_argument("--data", default=None, help="also save the collected features/labels here (.npz)")
     p.add_argument("--from-data", default=None, help="reuse features/labels saved with --data (no trials)")
+    _add_executor(p, seeding=False, resume="<out>_tasks.jsonl beside the output")
     p.set_defaults(func=_cmd_train_selector)
 
 

@@ -16,17 +16,19 @@ of the detection test on the held-out scenes.
 
 from __future__ import annotations
 
+import time
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from ..errors import InvalidParameterError
 from ..grippers import GripperSpec, get_gripper
 from ..haf.params import HAFDetectParams, HAFGridParams
 from ..parallel import run_tasks, task_rngs, task_seeds
 from .haf_windows import (Episode, WindowSet, cloud_windows, episode_pools, geometric_labeller, outcome_labeller,
                           scene_episode, synthetic_episode)
 
-__all__ = ["scene_windows", "task_windows"]
+__all__ = ["scene_tasks", "scene_windows", "task_windows"]
 
 _ROBUST = {"robust_trials": 6, "robust_min_rate": 0.34}
 
@@ -49,8 +51,10 @@ def scene_windows(shared: dict[str, Any], task: tuple[int, np.random.SeedSequenc
         ``group``, ``split``, ``info``, ``windows`` (``{gripper: (lattices (M, 225) float32,
         labels (M,) bool, windows tested, positive windows)}``) and, for a test scene, ``points``
         (N, 3), ``scene`` (:meth:`graspkit.scene.Scene.to_dict`: a scene holds ray engines that do
-        not pickle) and ``k`` (the target's index); None when no target was rendered.
+        not pickle) and ``k`` (the target's index); ``task_s``, the task's own time (s).  None when
+        no target was rendered.
     """
+    t0 = time.perf_counter()
     s, seed = task
     g_scene, g_label, g_keep, _ = task_rngs(seed, 4)
     dp = shared["det_params"]
@@ -68,6 +72,7 @@ def scene_windows(shared: dict[str, Any], task: tuple[int, np.random.SeedSequenc
                                        for name, (ws, tested, positive) in wins.items()}}
     if ep.split == "test":
         out.update(points=ep.points, scene=None if scene is None else scene.to_dict(), k=k)
+    out["task_s"] = time.perf_counter() - t0
     return out
 
 
@@ -79,6 +84,18 @@ def _test_episode(res: dict[str, Any], seed: np.random.SeedSequence, dp: HAFDete
 
         lab = outcome_labeller(Scene.from_dict(res["scene"]), res["k"], task_rngs(seed, 4)[3], **_ROBUST)
     return Episode(res["points"], lab, res["group"], res["split"], dict(res["info"]))
+
+
+def scene_tasks(n_scenes: int, grippers: Sequence[str | GripperSpec], seed: int | np.random.SeedSequence, *,
+                labels: str = "outcome", neg_per_cloud: int = 500, grid_params: HAFGridParams | None = None,
+                det_params: HAFDetectParams | None = None) -> tuple[list[tuple[int, np.random.SeedSequence]], dict]:
+    """The tasks ``(s, seed of scene s)`` and the shared input of :func:`scene_windows` (see :func:`task_windows`)."""
+    if labels not in ("outcome", "geometric"):
+        raise InvalidParameterError(f"labels must be 'outcome' or 'geometric', got {labels!r}")
+    shared = {"labels": labels, "specs": [get_gripper(x) for x in grippers],
+              "pools": episode_pools() if labels == "outcome" else None, "neg_per_cloud": int(neg_per_cloud),
+              "grid_params": grid_params or HAFGridParams(), "det_params": det_params or HAFDetectParams()}
+    return list(enumerate(task_seeds(seed, n_scenes))), shared
 
 
 def task_windows(
@@ -124,12 +141,10 @@ def task_windows(
     tests : list of Episode
         The test scenes, labelled by their own seeds.
     """
-    specs = [get_gripper(x) for x in grippers]
-    gp = grid_params or HAFGridParams()
-    dp = det_params or HAFDetectParams()
-    seeds = task_seeds(seed, n_scenes)
-    shared = {"labels": labels, "specs": specs, "pools": episode_pools() if labels == "outcome" else None,
-              "neg_per_cloud": int(neg_per_cloud), "grid_params": gp, "det_params": dp}
+    tasks, shared = scene_tasks(n_scenes, grippers, seed, labels=labels, neg_per_cloud=neg_per_cloud,
+                                grid_params=grid_params, det_params=det_params)
+    seeds = [t[1] for t in tasks]
+    specs, dp = shared["specs"], shared["det_params"]
     count = [0]
 
     def tick(i: int, res: Any) -> None:
@@ -137,7 +152,7 @@ def task_windows(
         if progress is not None and (count[0] % 10 == 0 or count[0] == len(seeds)):
             progress(f"{count[0]}/{len(seeds)} scenes rendered and labelled")
 
-    results = run_tasks(scene_windows, list(enumerate(seeds)), shared=shared, workers=workers, scheduler=scheduler,
+    results = run_tasks(scene_windows, tasks, shared=shared, workers=workers, scheduler=scheduler,
                         on_done=tick)
     out: dict[str, list[WindowSet]] = {sp.name: [] for sp in specs}
     totals = {sp.name: [0, 0] for sp in specs}

@@ -28,7 +28,7 @@ from ..strategy.features import FEATURE_NAMES, segment_features
 from ..strategy.selector import SELECTOR_STRATEGIES, LearnedSelector, SelectorModel, strategy_key
 from ..strategy.table import Strategy, StrategyTable
 
-__all__ = ["SelectorData", "collect_selector_data", "evaluate_selector", "train_selector"]
+__all__ = ["SelectorData", "selector_row", "collect_selector_data", "evaluate_selector", "train_selector"]
 
 
 @dataclass
@@ -97,15 +97,63 @@ def _rngs(seed: int, item: str, attempt: int) -> list[np.random.Generator]:
     return [np.random.default_rng(s) for s in ss.spawn(4 + len(SELECTOR_STRATEGIES) * 2)]
 
 
+def selector_row(shared: dict[str, Any], task: tuple[str, int]) -> dict[str, Any] | None:
+    """One task of :func:`collect_selector_data`: a scene of ``item`` (attempt ``attempt``), every strategy on it.
+
+    ``shared`` holds ``seed``, ``strategies`` and ``imprecision``.  Returns ``x`` (F,) features,
+    ``ok`` (S,) success of each strategy's best grasp and ``dt`` (S,) planning times (s), or None
+    when the segment is missing or has fewer than 10 points.  Draws only from
+    ``(seed, item, attempt)``, so any executor gives the same rows.
+    """
+    from ..evaluate import evaluate_poses, make_world, perturb_poses
+    from ..planners import plan_grasps
+    from ..scene import make_scene, render, segment
+
+    item, attempt = task
+    strategies = shared["strategies"]
+    r = _rngs(shared["seed"], item, attempt)
+    scene = make_scene([item], rng=r[0])
+    frame = render(scene, rng=r[1])
+    try:
+        cloud = segment(frame, scene.items[0].label, rng=r[2])
+    except GraspkitError:
+        return None
+    if len(cloud) < 10:
+        return None
+    feats = segment_features(cloud, rng=r[3])
+    world = make_world(scene=scene, item_index=0)
+    ok, dt = [], []
+    for k, s in enumerate(strategies):
+        t1 = time.perf_counter()
+        try:
+            grasps = plan_grasps(cloud, method=s.planner, gripper=s.gripper, rng=r[4 + 2 * k], **dict(s.params))
+        except GraspkitError:
+            grasps = None
+        dt.append(time.perf_counter() - t1)
+        if grasps is None or not len(grasps):
+            ok.append(False)
+            continue
+        executed = perturb_poses(grasps.poses[0], shared["imprecision"], r[5 + 2 * k])
+        ok.append(bool(evaluate_poses(world, executed[None], s.gripper).success[0]))
+    return {"x": [float(v) for v in np.asarray(feats, dtype=np.float64)], "ok": ok, "dt": dt}
+
+
 def collect_selector_data(
     items: Sequence[str],
     attempts: int = 6,
     *,
     seed: int = 0,
     strategies: Sequence[Strategy] = SELECTOR_STRATEGIES,
+    workers: int = 1,
+    scheduler: Any = None,
+    journal: str | Path | None = None,
+    resume: bool = False,
     progress: Callable[[str], None] | None = None,
 ) -> SelectorData:
     """Render segments of each item and record which strategies' best grasps succeed.
+
+    One task per item and attempt (:func:`selector_row`), each seeded by ``(seed, item, attempt)``:
+    the data are the same for every executor.
 
     Parameters
     ----------
@@ -117,51 +165,36 @@ def collect_selector_data(
         Seeds scenes, rendering, planners and robot imprecision.
     strategies : list of Strategy
         Candidate strategies (the selector's outputs).
+    workers, scheduler :
+        Where the tasks run (:func:`graspkit.parallel.run_tasks`).
+    journal, resume :
+        A JSONL journal of the finished tasks (key ``item/attempt``), and whether to resume it.
+    progress : callable, optional
+        ``progress(message)`` as each item's last task finishes.
     """
-    from ..evaluate import ImprecisionParams, evaluate_poses, make_world, perturb_poses
-    from ..planners import plan_grasps
-    from ..scene import make_scene, render, segment
+    from ..evaluate import ImprecisionParams
+    from ..parallel import run_tasks
 
     if attempts < 1:
         raise InvalidParameterError(f"attempts must be >= 1, got {attempts}")
-    imprecision = ImprecisionParams()
-    X, Y, rows, times = [], [], [], []
+    tasks = [(item, attempt) for item in items for attempt in range(attempts)]
+    shared = {"seed": seed, "strategies": list(strategies), "imprecision": ImprecisionParams()}
     t0 = time.perf_counter()
-    for n_item, item in enumerate(items):
-        for attempt in range(attempts):
-            r = _rngs(seed, item, attempt)
-            scene = make_scene([item], rng=r[0])
-            frame = render(scene, rng=r[1])
-            try:
-                cloud = segment(frame, scene.items[0].label, rng=r[2])
-            except GraspkitError:
-                continue
-            if len(cloud) < 10:
-                continue
-            feats = segment_features(cloud, rng=r[3])
-            world = make_world(scene=scene, item_index=0)
-            ok, dt = [], []
-            for k, s in enumerate(strategies):
-                t1 = time.perf_counter()
-                try:
-                    grasps = plan_grasps(cloud, method=s.planner, gripper=s.gripper, rng=r[4 + 2 * k], **dict(s.params))
-                except GraspkitError:
-                    grasps = None
-                dt.append(time.perf_counter() - t1)
-                if grasps is None or not len(grasps):
-                    ok.append(False)
-                    continue
-                executed = perturb_poses(grasps.poses[0], imprecision, r[5 + 2 * k])
-                ok.append(bool(evaluate_poses(world, executed[None], s.gripper).success[0]))
-            X.append(feats)
-            Y.append(ok)
-            rows.append(item)
-            times.append(dt)
-        if progress is not None:
-            progress(f"{n_item + 1}/{len(items)} items, {len(rows)} segments, {time.perf_counter() - t0:.0f} s")
-    return SelectorData(np.array(X, dtype=np.float64).reshape(-1, len(FEATURE_NAMES)),
-                        np.array(Y, dtype=bool).reshape(-1, len(strategies)), np.array(rows), list(strategies),
-                        np.array(times, dtype=np.float64).reshape(-1, len(strategies)))
+    count = [0]
+
+    def tick(i: int, res: Any) -> None:
+        count[0] += 1
+        if progress is not None and (count[0] % attempts == 0 or count[0] == len(tasks)):
+            progress(f"{count[0]}/{len(tasks)} item scenes, {time.perf_counter() - t0:.0f} s")
+
+    fp = f"train selector seed={seed} strategies=" + ",".join(strategy_key(s) for s in strategies)
+    rows = run_tasks(selector_row, tasks, shared=shared, keys=[f"{it}/{a}" for it, a in tasks], workers=workers,
+                     scheduler=scheduler, journal=journal, resume=resume, fingerprint=fp, on_done=tick)
+    kept = [(t[0], r) for t, r in zip(tasks, rows) if r is not None]
+    return SelectorData(np.array([r["x"] for _, r in kept], dtype=np.float64).reshape(-1, len(FEATURE_NAMES)),
+                        np.array([r["ok"] for _, r in kept], dtype=bool).reshape(-1, len(strategies)),
+                        np.array([it for it, _ in kept]), list(strategies),
+                        np.array([r["dt"] for _, r in kept], dtype=np.float64).reshape(-1, len(strategies)))
 
 
 def _table_choice(table: StrategyTable, item: str, strategies: Sequence[Strategy]) -> int | None:
@@ -235,12 +268,15 @@ def evaluate_selector(data: SelectorData, *, folds: int = 5, seed: int = 0, C: f
 
 def train_selector(out: str | Path, *, seed: int = 0, attempts: int = 6, items: Sequence[str] | None = None,
                    C: float | None = None, folds: int = 5, data_path: str | Path | None = None,
-                   from_data: str | Path | None = None,
+                   from_data: str | Path | None = None, workers: int = 1, scheduler: Any = None,
+                   journal: str | Path | None = None, resume: bool = False,
                    progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Collect data, evaluate held-out, fit on everything, write ``out`` (.npz) and its sidecar.
 
     ``C=None`` chooses the regularisation by grouped cross-validation over :data:`C_GRID`.
     ``from_data`` reuses data saved earlier with ``data_path`` instead of re-running the trials.
+    ``workers``, ``scheduler``, ``journal`` and ``resume`` go to :func:`collect_selector_data`;
+    the model is the same for every executor.
     """
     from ..scene import load_catalog
 
@@ -250,7 +286,8 @@ def train_selector(out: str | Path, *, seed: int = 0, attempts: int = 6, items: 
         names = sorted(set(data.items.tolist()))
     else:
         names = list(items) if items is not None else sorted(load_catalog())
-        data = collect_selector_data(names, attempts, seed=seed, progress=progress)
+        data = collect_selector_data(names, attempts, seed=seed, workers=workers, scheduler=scheduler,
+                                     journal=journal, resume=resume, progress=progress)
     if len(data.X) < 2:
         raise InvalidParameterError("too few segments to train the selector")
     t_collect = time.perf_counter() - t0
