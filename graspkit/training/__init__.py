@@ -8,7 +8,9 @@ the simulator it learns from (:mod:`graspkit.scene`, :mod:`graspkit.evaluate`):
   (``graspkit train haf``);
 * :mod:`.haf_analysis`: the oracle ceiling of HAF on the simulator's own labels;
 * :mod:`.agile`: AGILE's antipodal-labelled hands and SVMs (``graspkit train agile``);
-* :mod:`.selector`: the learned planner selector (``graspkit train selector``).
+* :mod:`.selector`: the learned planner selector (``graspkit train selector``);
+* :mod:`.haf_tasks` and :mod:`.agile_tasks`: the HAF and AGILE training scenes as independent,
+  seeded tasks for :func:`graspkit.parallel.run_tasks` (``--workers``, ``--scheduler``).
 
 Names load lazily, so importing this package stays light.
 """
@@ -23,12 +25,16 @@ _LAZY = {
         "TrainingScene", "sample_scenes", "scene_world", "label_grasps", "outcome_batch", "label_topdown",
         "topdown_poses", "topdown_heights", "sample_topdown_candidates", "sample_hand_candidates", "height_grid")},
     **{name: ".haf_windows" for name in (
-        "WindowSet", "Episode", "geometric_labels", "windows_from_cloud", "synthetic_episodes", "scene_episodes",
+        "WindowSet", "Episode", "geometric_labels", "windows_from_cloud", "synthetic_episodes", "synthetic_episode",
+        "scene_episodes", "scene_episode", "episode_pools", "outcome_labeller", "geometric_labeller", "cloud_windows",
         "collect_windows", "balance")},
     "detection_scores": ".haf", "train_haf": ".haf", "top1_precision": ".haf",
     "oracle_ceiling": ".haf_analysis",
-    "look_at": ".agile", "training_clouds": ".agile", "hand_dataset": ".agile", "train_agile": ".agile",
-    "SelectorData": ".selector", "collect_selector_data": ".selector", "evaluate_selector": ".selector",
+    "scene_tasks": ".haf_tasks", "scene_windows": ".haf_tasks", "task_windows": ".haf_tasks",
+    "scene_hand_task": ".agile_tasks", "task_hand_datasets": ".agile_tasks",
+    "look_at": ".agile", "training_clouds": ".agile", "training_cloud": ".agile", "scene_hands": ".agile",
+    "hand_dataset": ".agile", "train_agile": ".agile",
+    "SelectorData": ".selector", "selector_row": ".selector", "collect_selector_data": ".selector", "evaluate_selector": ".selector",
     "train_selector": ".selector",
 }
 

@@ -42,7 +42,7 @@ from ..agile.descriptors import hand_descriptors
 from ..agile.detect import find_hands
 from ..agile.params import DescriptorParams, DetectParams
 
-__all__ = ["look_at", "training_clouds", "hand_dataset", "train_agile"]
+__all__ = ["look_at", "training_clouds", "training_cloud", "scene_hands", "hand_dataset", "train_agile"]
 
 log = logging.getLogger(__name__)
 
