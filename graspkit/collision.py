@@ -291,12 +291,16 @@ def _bounds(g: GripperSpec, half_w: np.ndarray, p: SweepParams, grow: float) -> 
 
 
 def local_pairs(poses: np.ndarray, pose_i: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, ...]:
-    """x, y, z of ``pts[n]`` in the frame of ``poses[pose_i[n]]``, for (n,) pairs."""
-    R9 = poses[:, :3, :3].reshape(-1, 9)
-    off = np.einsum("bj,bji->bi", poses[:, :3, 3], poses[:, :3, :3])
-    G = R9[pose_i]
-    O = off[pose_i]
-    return tuple(pts[:, 0] * G[:, i] + pts[:, 1] * G[:, 3 + i] + pts[:, 2] * G[:, 6 + i] - O[:, i] for i in range(3))
+    """x, y, z of ``pts[n]`` in the frame of ``poses[pose_i[n]]``, for (n,) pairs.
+
+    Each rotation entry is gathered from its own contiguous (M,) column, and the points are read
+    column by column: one-dimensional gathers, no (n, 9) table."""
+    R = poses[:, :3, :3]
+    off = np.einsum("bj,bji->ib", poses[:, :3, 3], R)  # (3, M)
+    cols = np.ascontiguousarray(R.transpose(1, 2, 0).reshape(9, -1))  # cols[3 j + i] = R[:, j, i]
+    px, py, pz = (np.ascontiguousarray(pts[:, j]) for j in range(3))
+    return tuple(px * cols[i][pose_i] + py * cols[3 + i][pose_i] + pz * cols[6 + i][pose_i] - off[i][pose_i]
+                 for i in range(3))
 
 
 def _edge_samples(g: GripperSpec, p: SweepParams) -> tuple[np.ndarray, np.ndarray]:
@@ -424,7 +428,8 @@ def swept_collisions(
 
 def candidate_pairs(poses: np.ndarray, half_w: np.ndarray, gripper: GripperSpec, index: ObstacleIndex,
                     params: SweepParams, *, grow: float = 0.0, whole: bool = False, block: int = 64,
-                    return_local: bool = False, depth: float | None = None) -> tuple[np.ndarray, ...]:
+                    return_local: bool = False, depth: float | None = None,
+                    room: tuple[float, float] | None = None) -> tuple[np.ndarray, ...]:
     """(pose, point) index pairs of the points that may lie in the swept tool grown by ``grow``.
 
     Parameters
@@ -447,6 +452,10 @@ def candidate_pairs(poses: np.ndarray, half_w: np.ndarray, gripper: GripperSpec,
         Also return the points' tool-frame coordinates.
     depth : float, optional
         With ``whole``: keep only points less than ``depth + grow`` behind the contact.
+    room : (float, float), optional
+        Without ``whole``: a point at distance ``s`` from the tool centre point needs only
+        ``min(grow, a + b s)`` of growth (a rotation error moves far tool points more than near
+        ones); ``grow`` stays the bound of the whole tool.
 
     Returns
     -------
@@ -468,7 +477,11 @@ def candidate_pairs(poses: np.ndarray, half_w: np.ndarray, gripper: GripperSpec,
         x, y, z = frame_coordinates(poses[blk], index.centres)
         bi, ci = np.nonzero((z <= zmax) & (z >= zmin) & (x * x + y * y <= rmax2))
         if not whole:
-            near = tool_part_codes(x[bi, ci], y[bi, ci], z[bi, ci], half_w[bi + a], gripper, params, g_cell)
+            cx, cy, cz = x[bi, ci], y[bi, ci], z[bi, ci]
+            gc = g_cell if room is None else np.minimum(
+                grow, room[0] + room[1] * (np.sqrt(cx * cx + cy * cy + cz * cz) + index.half_diagonal)
+            ) + index.half_diagonal
+            near = tool_part_codes(cx, cy, cz, half_w[bi + a], gripper, params, gc)
             bi, ci = bi[near > 0], ci[near > 0]
         pi, qi = index.expand(bi + a, ci)
         for s in range(0, len(pi), _BLOCK_PAIRS):  # exact test of the points, in bounded blocks
@@ -478,7 +491,9 @@ def candidate_pairs(poses: np.ndarray, half_w: np.ndarray, gripper: GripperSpec,
                 zx, zn, r2 = _bounds(gripper, half_w, params, grow)
                 keep = (pz <= zx) & (pz >= max(zn, z_floor)) & (px * px + py * py <= r2)
             else:
-                keep = tool_part_codes(px, py, pz, half_w[ps], gripper, params, grow) > 0
+                gp = grow if room is None else np.minimum(
+                    grow, room[0] + room[1] * np.sqrt(px * px + py * py + pz * pz))
+                keep = tool_part_codes(px, py, pz, half_w[ps], gripper, params, gp) > 0
             pose_out.append(ps[keep])
             pt_out.append(qs[keep])
             if return_local:
