@@ -34,6 +34,7 @@ from .candidates import Hands, hand_geometry
 from .detect import AgileResult, HandSearch, detect
 from .frames import LocalFrames
 from .handles import find_handles
+from ..robust.options import finish_pool, robust_options
 from .params import (AntipodalParams, CandidateParams, DescriptorParams, DetectParams, FrameParams,
                      HandleParams, split_params)
 
@@ -87,6 +88,11 @@ def run_agile(
     up: Any = (0.0, 0.0, 1.0),
     rng: Any = None,
     model: AgileModel | str | Path | None = None,
+    obstacles: Any = None,
+    imprecision: Any = (0.01, 2.0),
+    rank: str = "robust",
+    mass: float | None = None,
+    soft: bool | None = None,
     **params: Any,
 ) -> AgileResult:
     """AGILE with all intermediate results (frames, hands, antipodal labels, SVM values, handles).
@@ -95,6 +101,7 @@ def run_agile(
     """
     from .._validate import as_rng
 
+    opts = robust_options(obstacles, imprecision, rank, mass, soft)
     spec = get_gripper(gripper)
     if spec.kind != "parallel":
         raise InvalidParameterError(f"AGILE plans two-finger grasps; gripper {spec.name!r} is {spec.kind!r}")
@@ -119,8 +126,12 @@ def run_agile(
                          resolution=dp.voxel_size if dp.voxel_size is not None else SUPPORT_RESOLUTION)
     if few is not None:
         return _unsupported(pts, spec, cp, few)
-    return detect(c, spec, m, up=upv, rng=gen, frame_params=fp, candidate_params=cp, antipodal_params=ap,
-                  descriptor_params=dsp, handle_params=hp, detect_params=dp)
+    res = detect(c, spec, m, up=upv, rng=gen, frame_params=fp, candidate_params=cp, antipodal_params=ap,
+                 descriptor_params=dsp, handle_params=hp, detect_params=dp)
+    if len(res.grasps):
+        res.grasps = finish_pool(res.grasps, res.search.points, spec, opts, up=upv, rng=gen,
+                                 max_grasps=dp.max_grasps, soft=bool(opts.soft))
+    return res
 
 
 def plan_agile(
@@ -130,9 +141,14 @@ def plan_agile(
     up: Any = (0.0, 0.0, 1.0),
     rng: Any = None,
     model: AgileModel | str | Path | None = None,
+    obstacles: Any = None,
+    imprecision: Any = (0.01, 2.0),
+    rank: str = "robust",
+    mass: float | None = None,
+    soft: bool | None = None,
     **params: Any,
 ) -> Grasps:
-    """6-DoF two-finger grasps by antipodal hand search, HOG + SVM, and handles.
+    """6-DoF two-finger grasps by antipodal hand search, HOG + SVM, and handles, ranked by ``p_success``.
 
     Parameters
     ----------
@@ -147,6 +163,13 @@ def plan_agile(
         Seeds the sampling: the same seed gives the same grasps.
     model : AgileModel or path, optional
         A model instead of the shipped one.
+    obstacles, imprecision, rank, mass, soft
+        The robust keywords of :func:`graspkit.plan_grasps`.  The ranked hands (up to
+        ``max_grasps``, 200) go through :func:`graspkit.robust.rank_robust` once: every hand whose
+        whole swept tool (the Pincher's 35 cm fingers, palm and wrist, from 10 cm back) hits
+        ``obstacles`` is dropped, not ranked, so a tilted or side approach is kept only where it
+        clears the tote; the rest are sorted by ``p_success``, ties by the AGILE score.
+        ``soft`` defaults to False.
     **params
         Fields of :class:`DetectParams` (``num_samples`` = 2000, ``voxel_size``, ``viewpoint``,
         ``min_score``, ``antipodal_filter``, ``workspace``, ``max_approach_angle_deg``,
@@ -159,7 +182,9 @@ def plan_agile(
     Grasps
         Handles first, then single hands by SVM value; x = closing, z = approach into the
         object, origin = midpoint between the fingertips, ``widths`` = enclosed extent;
-        ``meta["handle_id"]`` (-1 for single hands).  Empty with a reason when no hand passes,
+        ``meta["handle_id"]`` (-1 for single hands) and ``meta["p_success"]``;
+        ``info["dropped"]`` counts the hands dropped by obstacle collisions.  Empty with a reason
+        when no hand passes,
         and for a cloud below the minimum support: fewer than :data:`MIN_POINTS` = 10 distinct
         points on the ``voxel_size`` grid (3 mm; 0.1 mm with ``voxel_size=None``; repeated
         rows count once), or less than :data:`MIN_EXTENT` = 1 mm across.
@@ -176,7 +201,8 @@ def plan_agile(
     Thesis section 3.1.2.
     """
     c = as_cloud(cloud, name="points")
-    return run_agile(c, gripper=gripper, up=up, rng=rng, model=model, **params).grasps
+    return run_agile(c, gripper=gripper, up=up, rng=rng, model=model, obstacles=obstacles, imprecision=imprecision,
+                     rank=rank, mass=mass, soft=soft, **params).grasps
 
 
 def plot(cloud: PointsLike, path: str | Path, *, gripper: str | GripperSpec | None = None, up: Any = (0.0, 0.0, 1.0),
