@@ -205,7 +205,7 @@ class CalibrationRun:
 
 
 def run_calibration(strategies: Sequence[tuple[str, str]] = CALIBRATION_STRATEGIES, items: Any = "all",
-                    attempts: int = 10, *, rng: int = 0, noise: Any = None, obstacles: bool = False,
+                    attempts: int = 10, *, rng: int = 0, noise: Any = None, obstacles: bool = True,
                     progress: bool | None = None, workers: int = 1, scheduler: Any = None) -> CalibrationRun:
     """The isolated trials of every strategy on the same scenes, for calibration.
 
@@ -257,7 +257,7 @@ def plot_reliability(diagrams: Mapping[str, Reliability], path: str | Path, *, t
     from .reports import _pyplot
 
     plt = _pyplot()
-    fig, (ax, axn) = plt.subplots(2, 1, figsize=(6.2, 7.0), sharex=True, gridspec_kw={"height_ratios": [3, 1]})
+    fig, (ax, axn) = plt.subplots(2, 1, figsize=(9.5, 7.0), sharex=True, gridspec_kw={"height_ratios": [3, 1]})
     ax.plot([0, 1], [0, 1], color="0.6", lw=1, ls="--", label="perfect calibration")
     for k, (name, rel) in enumerate(diagrams.items()):
         ok = rel.counts > 0
@@ -280,7 +280,7 @@ def plot_reliability(diagrams: Mapping[str, Reliability], path: str | Path, *, t
     ax.set_ylim(0, 1.02)
     ax.set_ylabel("observed success frequency")
     ax.set_title(title or "Predicted p_success vs simulated outcome")
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False)
     axn.set_xlabel("predicted p_success (10 equal-width bins)")
     axn.set_ylabel("grasps")
     axn.set_yscale("symlog", linthresh=10)

@@ -426,7 +426,7 @@ class _TrialContext:
 
     def __init__(self, *, seed: int, planner: Any, planner_params: Mapping[str, Any], spec: GripperSpec, robot: Any,
                  imprecision: ImprecisionParams, params: OutcomeParams, camera: Any, sensor_noise: Any,
-                 leakage_px: int, obstacles: bool = False) -> None:
+                 leakage_px: int, obstacles: bool = True) -> None:
         self.seed, self.planner, self.planner_params, self.spec, self.robot = seed, planner, dict(planner_params), spec, robot
         self.imprecision, self.params, self.camera = imprecision, params, camera
         self.sensor_noise, self.leakage_px, self.obstacles = sensor_noise, leakage_px, bool(obstacles)
@@ -481,7 +481,7 @@ def run_attempt(
     camera: Any = None,
     sensor_noise: Any = "default",
     leakage_px: int = 2,
-    obstacles: bool = False,
+    obstacles: bool = True,
 ) -> AttemptRecord:
     """One attempt of the protocol (see :func:`isolated_trials`).
 
@@ -578,7 +578,7 @@ def isolated_trials(
     sensor_noise: Any = "default",
     leakage_px: int = 2,
     planner_params: Mapping[str, Any] | None = None,
-    obstacles: bool = False,
+    obstacles: bool = True,
     progress: bool | None = None,
     workers: int = 1,
     scheduler: Any = None,

@@ -112,7 +112,7 @@ class ExperimentParams:
     clutter_rounds: int = 10
     stow_runs: int = 2
     stages: tuple[str, ...] = STAGES
-    obstacles: bool = False
+    obstacles: bool = True
 
     def __post_init__(self) -> None:
         bad = [st for st in self.stages if st not in STAGES]

@@ -16,6 +16,7 @@ from graspkit.evaluate.calibration import calibration_pairs, reliability, run_ca
 from graspkit.evaluate.trials import TrialResults
 
 STANDIN = "calib_standin"
+NOPRED = "calib_nopred"
 KNOWN_P = 0.7
 
 
@@ -25,16 +26,24 @@ def standin():
     seen: list[dict] = []
 
     def plan(cloud, *, gripper, up, rng, obstacles=None, **params):
+        obs = getattr(obstacles, "points", obstacles)  # plan_grasps hands over an ObstacleIndex
         seen.append({"points": np.asarray(cloud.points).copy(),
-                     "obstacles": None if obstacles is None else np.asarray(obstacles).copy()})
+                     "obstacles": None if obs is None else np.asarray(obs).copy()})
         g = plan_centroid(cloud, gripper=gripper, up=up, rng=rng)
         g.meta["p_success"] = np.full(len(g), KNOWN_P)
         return g
 
+    def plan_without_prediction(cloud, *, gripper, up, rng, obstacles=None, **params):
+        g = plan_centroid(cloud, gripper=gripper, up=up, rng=rng)
+        g.meta.pop("p_success", None)
+        return g
+
     planners.register_planner(STANDIN, plan, default_gripper="vacuum")
+    planners.register_planner(NOPRED, plan_without_prediction, default_gripper="vacuum")
     yield seen
-    planners._REGISTRY.pop(STANDIN, None)
-    planners.DEFAULT_GRIPPER.pop(STANDIN, None)
+    for name in (STANDIN, NOPRED):
+        planners._REGISTRY.pop(name, None)
+        planners.DEFAULT_GRIPPER.pop(name, None)
 
 
 def test_reliability_matches_hand_computed_values():
@@ -87,7 +96,7 @@ def test_trials_pass_the_rest_of_the_frame_and_record_p_success(standin):
     assert standin[-1]["obstacles"] is None and off.records[0].n_obstacles == 0
     assert off.config["obstacles"] is False
     # without a planner prediction the record says NaN, and it survives the JSON round trip as NaN
-    plain = isolated_trials("centroid", ["expo_eraser"], "vacuum", attempts=1, rng=3, progress=False)
+    plain = isolated_trials(NOPRED, ["expo_eraser"], "vacuum", attempts=1, rng=3, progress=False)
     assert np.isnan(plain.records[0].p_success)
     back = TrialResults.from_dict(json.loads(json.dumps(res.to_dict())))
     assert back.records[0].p_success == pytest.approx(KNOWN_P)
@@ -96,19 +105,19 @@ def test_trials_pass_the_rest_of_the_frame_and_record_p_success(standin):
 
 
 def test_calibration_run_pools_the_executed_grasps(standin, tmp_path):
-    run = run_calibration([(STANDIN, "vacuum"), ("centroid", "vacuum")], ["composition_book", "mesh_cup"], 2, rng=7,
+    run = run_calibration([(STANDIN, "vacuum"), (NOPRED, "vacuum")], ["composition_book", "mesh_cup"], 2, rng=7,
                           obstacles=True, progress=False)
     assert run.config["imprecision"] == {"position_error_m": 0.01, "angle_error_deg": 2.0}
     p, y, lab = calibration_pairs(run.results)
-    # centroid gives no p_success: only the stand-in's executed grasps count
+    # the second planner gives no p_success: only the stand-in's executed grasps count
     assert len(p) == 4 and set(lab) == {"calib_standin with vacuum"} and np.all(p == KNOWN_P)
     s = run.summary()
     pooled = s["pooled"]
     rate = float(np.mean(y))
     assert pooled["counts"][7] == 4 and pooled["ece"] == pytest.approx(abs(KNOWN_P - rate))
     assert pooled["brier"] == pytest.approx(np.mean((KNOWN_P - y) ** 2))
-    assert s["strategies"]["Centroid with vacuum"]["n"] == 0
-    assert s["strategies"]["Centroid with vacuum"]["attempts"] == 4
+    assert s["strategies"]["calib_nopred with vacuum"]["n"] == 0
+    assert s["strategies"]["calib_nopred with vacuum"]["attempts"] == 4
     paths = write_calibration(run, tmp_path, command="test")
     assert paths["png"].stat().st_size > 1000
     md = paths["md"].read_text()

@@ -42,11 +42,11 @@ def test_trials_are_deterministic_and_independent_of_the_item_subset(centroid_ru
 def test_planners_see_the_same_scenes_under_one_seed():
     seen = []
 
-    def spy(cloud, *, gripper, up, rng):
+    def spy(cloud, *, gripper, up, rng, obstacles=None):
         seen.append(np.asarray(cloud.points).copy())
         return Grasps.empty("spy")
 
-    def spy2(cloud, *, gripper, up, rng):
+    def spy2(cloud, *, gripper, up, rng, obstacles=None):
         seen.append(np.asarray(cloud.points).copy())
         rng.random(100)  # consuming planner randomness must not change the scenes
         return Grasps.empty("spy")
