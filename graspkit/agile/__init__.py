@@ -41,7 +41,8 @@ __all__ = ["plan_agile", "run_agile", "plot", "load_model", "MODEL_FILES", "Agil
            "FrameParams", "CandidateParams", "AntipodalParams", "DescriptorParams", "HandleParams", "DetectParams"]
 
 #: Shipped models by gripper name, with the opening they were trained for (m).
-MODEL_FILES = {"pincher": ("agile_svm_pincher.npz", 0.035), "agile": ("agile_svm_agile.npz", 0.07)}
+MODEL_FILES = {"pincher": ("agile_svm_pincher.npz", 0.035), "agile": ("agile_svm_agile.npz", 0.07),
+               "wide": ("agile_svm_wide.npz", 0.085)}
 
 _MODELS: dict[str, AgileModel] = {}
 
