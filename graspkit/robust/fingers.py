@@ -7,10 +7,12 @@ ten Pas and Platt (antipodal hands on point clouds); Mahler et al., "Dex-Net 2.0
 
 from __future__ import annotations
 
+from typing import Iterator
+
 import numpy as np
 
-from ..collision import (ObstacleIndex, SweepParams, Walls, candidate_pairs, swept_collisions,
-                         tool_part_codes)
+from ..collision import (ObstacleIndex, SweepParams, Walls, candidate_pairs, frame_coordinates, local_pairs,
+                         swept_collisions, tool_part_codes)
 from ..grippers import GripperSpec
 from .params import RobustParams
 
@@ -61,6 +63,83 @@ def _patch_normals(n_idx: np.ndarray, loc: np.ndarray, sel: np.ndarray, size: in
     return np.where((cnt >= 3)[:, None], n, np.array([1.0, 0.0, 0.0])), cnt
 
 
+_CHUNK = 2048  # pairs per (pairs x K) block: the (2048, 3 K) float64 table stays in the cache
+
+
+def _perturbed_local(q: np.ndarray, pi: np.ndarray, b: np.ndarray, dR: np.ndarray
+                     ) -> Iterator[tuple[slice, np.ndarray, np.ndarray, np.ndarray]]:
+    """Blocks of the pairs' points in every perturbed tool frame: ``(rows, x, y, z)``, each ``(n, K)``.
+
+    The point ``q`` of a pair (nominal tool frame) is at ``(q - b_k) dR_k`` in the frame of the
+    ``k``-th perturbed pose: one matrix product ``q A - C`` with ``A`` the K rotations side by side.
+    ``pi`` is sorted, and a block holds whole grasps (it ends where a grasp's rows start)."""
+    K, n = len(dR), len(q)
+    A = dR.transpose(1, 2, 0).reshape(3, 3 * K)  # A[j, i K + k] = dR[k, j, i]
+    C = np.einsum("kmj,kji->mik", b, dR).reshape(b.shape[1], 3 * K)
+    edges = np.unique(np.r_[0, np.searchsorted(pi, pi[np.arange(_CHUNK, n, _CHUNK)]), n])
+    for a, e in zip(edges[:-1], edges[1:]):
+        rows = slice(int(a), int(e))
+        L = q[rows] @ A
+        L -= C[pi[rows]]
+        yield rows, L[:, :K], L[:, K:2 * K], L[:, 2 * K:]
+
+
+def _band_pairs(poses: np.ndarray, half_w: np.ndarray, g: GripperSpec, index: ObstacleIndex, depth: float,
+                grow: float) -> tuple[np.ndarray, np.ndarray]:
+    """(pose, point) pairs within ``grow`` of the closing region's box (``|x| < w/2``, ``|y| <=
+    finger_depth/2``, ``-depth <= z <= 0``): pose indices ``(n,)`` and tool-frame points ``(n, 3)``.
+
+    Cells are tested first against the box grown by their half diagonal."""
+    if not len(index) or not len(poses):
+        return np.zeros(0, np.intp), np.zeros((0, 3))
+    fd2 = g.finger_depth / 2
+    pis, qs = [], []
+    for a in range(0, len(poses), 64):
+        blk = slice(a, min(a + 64, len(poses)))
+        x, y, z = frame_coordinates(poses[blk], index.centres)
+        gc = grow + index.half_diagonal
+        bi, ci = np.nonzero((np.abs(x) < half_w[blk, None] + gc) & (np.abs(y) <= fd2 + gc) & (z <= gc)
+                            & (z >= -depth - gc))
+        pi, qi = index.expand(bi + a, ci)
+        px, py, pz = local_pairs(poses, pi, index.points[qi])
+        keep = (np.abs(px) < half_w[pi] + grow) & (np.abs(py) <= fd2 + grow) & (pz <= grow) & (pz >= -depth - grow)
+        pis.append(pi[keep])
+        qs.append(np.stack([px[keep], py[keep], pz[keep]], axis=-1))
+    return np.concatenate(pis), np.concatenate(qs)
+
+
+def _clear(poses: np.ndarray, half_w: np.ndarray, index: ObstacleIndex, g: GripperSpec, b: np.ndarray,
+           dR: np.ndarray, sweep: SweepParams, grow: float, t_max: float, chord: float, clear: np.ndarray) -> None:
+    """Clear ``clear[m K + k]`` where the ``k``-th perturbed swept tool of grasp ``m`` meets a point.
+
+    The candidates come from the tool grown by each point's own displacement bound; the K poses are
+    then tested on the same candidates.  Pairs in front of the palm can only meet a finger: they get
+    the finger box alone."""
+    K = len(dR)
+    c = max(1.0 - chord, 1e-6)
+    pi, _, *xyz = candidate_pairs(poses, half_w, g, index, sweep, grow=grow, return_local=True,
+                                  room=(t_max / c + 1e-4, chord / c))
+    if not len(pi):
+        return
+    q = np.stack(xyz, axis=-1)
+    hw = half_w[pi]
+    m, head = sweep.margin, g.head_length
+    fingers_only = (not g.is_suction) & (q[:, 2] - _pair_grow(q, t_max, chord) > -head + m)
+    x_in, y_out = hw[:, None], g.finger_depth / 2 + m
+    x_out = x_in + g.finger_thickness + m
+    z_top, z_bot = m - sweep.tip_tolerance, -head - sweep.approach_distance - m
+    hits = []
+    for rows, x, y, z in _perturbed_local(q, pi, b, dR):
+        ax = np.abs(x)
+        h = (ax >= x_in[rows]) & (ax <= x_out[rows]) & (np.abs(y) <= y_out) & (z <= z_top) & (z >= z_bot)
+        rest = ~fingers_only[rows]
+        if rest.any():
+            h[rest] = tool_part_codes(x[rest], y[rest], z[rest], hw[rows][rest, None], g, sweep, 0.0) > 0
+        r, k = np.nonzero(h)
+        hits.append(pi[rows][r] * K + k)
+    clear[np.concatenate(hits)] = False
+
+
 def parallel_success(poses: np.ndarray, half_w: np.ndarray, item: ObstacleIndex, obstacles: ObstacleIndex | None,
                       g: GripperSpec, dp: np.ndarray, dR: np.ndarray, p: RobustParams, sweep: SweepParams,
                       walls: Walls | None) -> dict[str, np.ndarray]:
@@ -70,49 +149,51 @@ def parallel_success(poses: np.ndarray, half_w: np.ndarray, item: ObstacleIndex,
     b = np.einsum("mji,kj->kmi", poses[:, :3, :3], dp)  # (K, M, 3): each translation error in each nominal frame
     clear = np.ones(M * K, dtype=bool)
     for index in (item, obstacles):
-        if index is None:
-            continue
-        pi, _, *xyz = candidate_pairs(poses, half_w, g, index, sweep, grow=grow, return_local=True)
-        q = np.stack(xyz, axis=-1)
-        near = tool_part_codes(q[:, 0], q[:, 1], q[:, 2], half_w[pi], g, sweep, _pair_grow(q, t_max, chord)) > 0
-        pi, q = pi[near], q[near]
-        if not len(pi):
-            continue
-        hw = half_w[pi]
-        for k in range(K):  # one perturbation at a time: memory stays (n, 3)
-            loc = (q - b[k][pi]) @ dR[k]
-            hit = tool_part_codes(loc[:, 0], loc[:, 1], loc[:, 2], hw, g, sweep, 0.0) > 0
-            clear[pi[hit] * K + k] = False
+        if index is not None:
+            _clear(poses, half_w, index, g, b, dR, sweep, grow, t_max, chord, clear)
     if walls is not None:
         pert = perturbed_poses(poses, dp, dR)
         clear &= ~swept_collisions(pert, g, None, widths=np.repeat(2 * half_w, K), walls=walls, params=sweep).hit
-    # contacts in the closing region
+    # contacts in the closing region: a point there at some pose is within t + chord r_c of the region,
+    # r_c the distance of the region's farthest corner from the tool centre point
     depth = min(p.contact_depth, g.finger_length)
-    pi, qi, *xyz = candidate_pairs(poses, half_w, g, item, sweep, grow=grow, whole=True, return_local=True,
-                                   depth=depth)
-    q0 = np.stack(xyz, axis=-1)
-    room = _pair_grow(q0, t_max, chord)
+    r_c = float(np.sqrt(float(half_w.max(initial=0.0)) ** 2 + (g.finger_depth / 2) ** 2 + depth ** 2))
+    g_c = min(grow, t_max + chord * r_c + 1e-4)
+    pi, q0 = _band_pairs(poses, half_w, g, item, depth, g_c)
+    room = np.minimum(_pair_grow(q0, t_max, chord), g_c)
     near = ((np.abs(q0[:, 0]) < half_w[pi] + room) & (np.abs(q0[:, 1]) <= g.finger_depth / 2 + room)
             & (q0[:, 2] <= room) & (q0[:, 2] >= -depth - room))  # only the points that may be in the contact band
     pi, q0 = pi[near], q0[near]
     hw = half_w[pi]
-    fis, los = [np.zeros(0, np.intp)], [np.zeros((0, 3))]
-    for k in range(K):  # one perturbation at a time; keep the entries in the closing region
-        lk = (q0 - b[k][pi]) @ dR[k]
-        inreg = ((np.abs(lk[:, 0]) < hw) & (np.abs(lk[:, 1]) <= g.finger_depth / 2)
-                 & (lk[:, 2] <= 0) & (lk[:, 2] >= -depth))
-        fis.append(pi[inreg] * K + k)
-        los.append(lk[inreg])
-    fi, lo = np.concatenate(fis), np.concatenate(los)
-    n_in = np.bincount(fi, minlength=M * K)
-    xmin = np.full(M * K, np.inf)
-    xmax = np.full(M * K, -np.inf)
-    np.minimum.at(xmin, fi, lo[:, 0])
-    np.maximum.at(xmax, fi, lo[:, 0])
-    left = lo[:, 0] <= xmin[fi] + p.pad_depth
-    right = lo[:, 0] >= xmax[fi] - p.pad_depth
-    nl, cl = _patch_normals(fi, lo, left, M * K)
-    nr, cr = _patch_normals(fi, lo, right, M * K)
+    fd2 = g.finger_depth / 2
+
+    # one pass over blocks of whole grasps: per (grasp, pose) the count and the x extent of the points
+    # in the closing region, then the entries of its two contact patches (within pad_depth of the extremes)
+    n_in = np.zeros((M, K), dtype=np.intp)
+    xmin = np.full((M, K), np.inf)
+    xmax = np.full((M, K), -np.inf)
+    picks = []
+    for rows, x, y, z in _perturbed_local(q0, pi, b, dR):
+        inreg = (np.abs(x) < hw[rows, None]) & (np.abs(y) <= fd2) & (z <= 0) & (z >= -depth)
+        pr = pi[rows]
+        st = np.flatnonzero(np.r_[True, pr[1:] != pr[:-1]])
+        run = np.diff(np.r_[st, len(pr)])
+        n_in[pr[st]] = np.add.reduceat(inreg.astype(np.intp), st, axis=0)
+        lo_x = np.minimum.reduceat(np.where(inreg, x, np.inf), st, axis=0)
+        hi_x = np.maximum.reduceat(np.where(inreg, x, -np.inf), st, axis=0)
+        xmin[pr[st]], xmax[pr[st]] = lo_x, hi_x
+        lft = inreg & (x <= np.repeat(lo_x + p.pad_depth, run, axis=0))
+        rgt = inreg & (x >= np.repeat(hi_x - p.pad_depth, run, axis=0))
+        r, k = np.nonzero(lft | rgt)
+        picks.append(np.stack([r + rows.start, k, lft[r, k], rgt[r, k]]))
+    r, kk, lf, rf = np.concatenate(picks, axis=1) if picks else np.zeros((4, 0), np.intp)
+    o = np.lexsort((r, kk))  # perturbation-major, then pair order
+    r, kk, lf, rf = r[o], kk[o], lf[o].astype(bool), rf[o].astype(bool)
+    fi = pi[r] * K + kk
+    lo = np.einsum("nj,nji->ni", q0[r] - b[kk, pi[r]], dR[kk])
+    n_in, xmin, xmax = n_in.reshape(-1), xmin.reshape(-1), xmax.reshape(-1)
+    nl, cl = _patch_normals(fi, lo, lf, M * K)
+    nr, cr = _patch_normals(fi, lo, rf, M * K)
     cos_cone = np.cos(np.arctan(p.finger_friction))
     width = xmax - xmin
     grip = ((n_in >= p.min_contact_points) & (cl >= 1) & (cr >= 1) & (width >= g.min_opening)
