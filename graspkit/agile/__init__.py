@@ -54,7 +54,8 @@ MIN_POINTS, MIN_EXTENT = 10, 0.001
 def load_model(gripper: str | GripperSpec = "pincher", path: str | Path | None = None) -> AgileModel:
     """The trained SVM for ``gripper`` (shipped, cached) or the model file at ``path``.
 
-    A gripper other than the shipped ones gets the model trained for the closest opening.
+    ``pincher``, ``agile`` and ``wide`` have their own model (:data:`MODEL_FILES`); any other
+    gripper gets the model trained for the closest opening.
     """
     if path is not None:
         return AgileModel.load(path)
@@ -140,8 +141,9 @@ def plan_agile(
     cloud : Cloud or (N, 3) float
         Object segment or scene (m).  An organized cloud is taken to be in the camera frame.
     gripper : GripperSpec
-        A parallel gripper (``pincher`` 3.5 cm, ``agile`` 9 cm hand, or a custom spec); the
-        shipped SVM trained for the closest opening scores the hands.
+        A parallel gripper (``pincher`` 3.5 cm, ``agile`` 9 cm hand, ``wide`` 8.5 cm, or a custom
+        spec); a shipped gripper's own SVM scores the hands, a custom spec gets the one trained for
+        the closest opening.
     up : (3,) float
         Direction against gravity (used by ``max_approach_angle_deg`` and normal orientation).
     rng : None, int or Generator
