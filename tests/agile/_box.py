@@ -37,6 +37,13 @@ def box_on_table(yaw: float = 0.3, *, size: tuple[float, float, float] = BOX_SIZ
     return pts @ rot.T + g.normal(0.0, noise, pts.shape)
 
 
+def box_and_table(yaw: float = 0.3, **kw: float) -> tuple[np.ndarray, np.ndarray]:
+    """The points of :func:`box_on_table` split into the box's (the item) and the table's (obstacles)."""
+    pts = box_on_table(yaw, **kw)
+    on_table = in_box_frame(pts, yaw)[:, 2] < 0.003
+    return pts[~on_table], pts[on_table]
+
+
 def in_box_frame(points: np.ndarray, yaw: float) -> np.ndarray:
     """(..., 3) world points in the box's frame (x along its 10 cm, y along its 6 cm, z up)."""
     c, s = np.cos(yaw), np.sin(yaw)

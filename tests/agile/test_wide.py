@@ -16,7 +16,7 @@ from graspkit.collision import swept_collisions
 from graspkit.grippers import WIDE_PARALLEL
 from graspkit.training.cli import register
 
-from ._box import box_on_table, spans_the_6cm_side
+from ._box import box_and_table, box_on_table, spans_the_6cm_side
 
 YAW = 0.3
 
@@ -66,6 +66,19 @@ def test_wide_allows_tilted_and_side_approaches_that_clear_the_table(box_grasps)
     # at least one of them keeps the whole tool (fingers, palm, wrist) clear of the table and the box
     clear = ~swept_collisions(g.poses, WIDE_PARALLEL, pts, widths=g.widths).hit
     assert (ok & clear).any()
+
+
+def test_wide_checked_against_the_table_as_obstacles() -> None:
+    box, table = box_and_table(YAW)
+    g = graspkit.plan_grasps(box, method="agile", gripper="wide", rng=0, obstacles=table)
+    assert len(g) > 0, g.reason
+    assert g.info["dropped"]["fingers"] + g.info["dropped"]["body"] > 0  # the table rules some hands out
+    # what is left keeps the whole swept tool off the table, and closes across the 6 cm
+    widths = np.minimum(g.widths, WIDE_PARALLEL.max_opening)
+    assert not swept_collisions(g.poses, WIDE_PARALLEL, table, widths=widths).hit.any()
+    ok = spans_the_6cm_side(g, WIDE_PARALLEL.max_opening, YAW)
+    assert ok[0] and (ok & (-g.poses[:, 2, 2] < np.cos(np.deg2rad(30.0)))).any()
+    assert np.all((g.meta["p_success"] >= 0) & (g.meta["p_success"] <= 1))
 
 
 def test_wide_plans_with_its_model_not_the_agile_hand_one() -> None:
