@@ -42,7 +42,7 @@ __all__ = [
 
 # The clutter meta-planner lives above the registry (in graspkit.strategy), so the registry never
 # names it; the package face registers it, lazily, so plan_grasps(..., "clutter") always works.
-register_planner("clutter", "graspkit.strategy.clutter:plan_clutter", default_gripper="pincher")
+register_planner("clutter", "graspkit.strategy.clutter:plan_clutter", default_gripper=("vacuum", "pincher"))
 
 _LAZY = {
     "read_cloud": "graspkit.cloud.io",

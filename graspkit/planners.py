@@ -32,11 +32,14 @@ _REGISTRY: dict[str, str | Callable[..., Grasps]] = {
 }
 
 #: Gripper used when the caller names none, per planner.
-DEFAULT_GRIPPER = {"centroid": "vacuum", "cna": "vacuum", "haf": "pincher", "agile": "pincher"}
+DEFAULT_GRIPPER: dict[str, str | tuple[str, ...]] = {"centroid": "vacuum", "cna": "vacuum", "haf": "pincher", "agile": "pincher"}
 
 
-def register_planner(name: str, target: str | Callable[..., Grasps], *, default_gripper: str = "pincher") -> None:
-    """Register a planner under ``name`` (a callable or a lazy ``"module:function"`` string)."""
+def register_planner(name: str, target: str | Callable[..., Grasps], *,
+                     default_gripper: str | tuple[str, ...] = "pincher") -> None:
+    """Register a planner under ``name`` (a callable or a lazy ``"module:function"`` string).
+
+    ``default_gripper`` is a name, or a tuple of names for a planner that takes several (``grippers=``)."""
     if not isinstance(name, str) or not name:
         raise InvalidParameterError("planner name must be a non-empty string")
     _REGISTRY[name.lower()] = target
@@ -96,7 +99,7 @@ def available_planners() -> list[str]:
 def plan_grasps(
     points: PointsLike,
     method: str = "cna",
-    gripper: str | GripperSpec | None = None,
+    gripper: str | GripperSpec | tuple[str | GripperSpec, ...] | list[str | GripperSpec] | None = None,
     *,
     rng: None | int | np.random.Generator = None,
     up: Any = (0.0, 0.0, 1.0),
@@ -110,8 +113,10 @@ def plan_grasps(
         The object segment (or a whole scene for clutter-capable planners), metres.
     method : str
         ``"cna"``, ``"haf"``, ``"agile"`` or ``"centroid"`` (a baseline), or a registered name.
-    gripper : str or GripperSpec, optional
-        ``"vacuum"`` or ``"pincher"`` (or a custom spec).  Defaults per method.
+    gripper : str, GripperSpec or tuple of them, optional
+        ``"vacuum"``, ``"pincher"``, ``"wide"`` (or a custom spec).  Defaults per method.  A tuple or
+        list (``("vacuum", "wide")``) is passed as ``grippers=`` to a planner that plans for
+        several (clutter mode), with its first entry as ``gripper``.
     rng : None, int or numpy Generator
         Seed for stochastic stages; the same seed gives the same grasps.
     up : (3,) float
@@ -125,7 +130,13 @@ def plan_grasps(
         Best first.  Empty, with ``info["reason"]``, when nothing was found.
     """
     func = get_planner(method)
-    spec = get_gripper(gripper if gripper is not None else DEFAULT_GRIPPER.get(method.lower(), "pincher"))
+    choice = gripper if gripper is not None else DEFAULT_GRIPPER.get(method.lower(), "pincher")
+    if isinstance(choice, (tuple, list)):
+        if not choice:
+            raise InvalidParameterError("gripper must name at least one gripper, got an empty sequence")
+        params["grippers"] = tuple(get_gripper(g).name if isinstance(g, GripperSpec) else g for g in choice)
+        choice = choice[0]
+    spec = get_gripper(choice)
     cloud = as_cloud(points)
     grasps = func(cloud, gripper=spec, up=check_up(up), rng=as_rng(rng), **params)
     grasps.info.update(getattr(cloud, "header", None) or {})  # a bag cloud's frame_id and stamp

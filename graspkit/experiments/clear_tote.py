@@ -2,8 +2,9 @@
 
 :func:`clear_tote` drops ``n_items`` items into the tote per round and repeats the pick step
 (:func:`graspkit.experiments.pick_step.execute_pick`) until the tote is empty, no grasp is found,
-or two attempts fail in a row.  It reports the pick success rate, the % of items cleared and the
-planning time per pick.
+or ``max_failures`` attempts fail in a row (3).  ``n_items`` may be a range ``(6, 10)``: each tote
+draws its own count.  It reports the pick success rate, the % of items cleared, the failure
+reasons and the planning time per pick.
 
 References
 ----------
@@ -37,23 +38,28 @@ class ClutterResults:
     Attributes
     ----------
     policy : str
-    n_items, rounds, seed : int
+    n_items : int or (int, int)
+        Items per tote, or the range each tote's count is drawn from.
+    rounds, seed : int
     records : list of PickRecord
     cleared : list of int
         Items removed per round.
+    items : list of int
+        Items dropped per round.
     round_end : list of str
-        Why each round ended (``"empty"``, ``"no grasp"``, ``"two failures"``, ``"attempt limit"``).
+        Why each round ended (``"empty"``, ``"no grasp"``, ``"3 failures"``, ``"attempt limit"``).
     wall_s : float
     skipped : str
         Non-empty when the policy could not run at all (e.g. a model file is missing).
     """
 
     policy: str
-    n_items: int
+    n_items: Any
     rounds: int
     seed: int
     records: list[PickRecord] = field(default_factory=list)
     cleared: list[int] = field(default_factory=list)
+    items: list[int] = field(default_factory=list)
     round_end: list[str] = field(default_factory=list)
     wall_s: float = 0.0
     skipped: str = ""
@@ -70,7 +76,8 @@ class ClutterResults:
     @property
     def percent_cleared(self) -> float:
         """Items removed, % of the items dropped into the totes."""
-        return 100.0 * sum(self.cleared) / max(self.n_items * len(self.cleared), 1)
+        total = sum(self.items) if self.items else self.n_items * len(self.cleared)
+        return 100.0 * sum(self.cleared) / max(total, 1)
 
     @property
     def planning_s(self) -> float:
@@ -92,7 +99,9 @@ class ClutterResults:
         return out
 
     def summary(self) -> dict[str, Any]:
-        return {"policy": self.policy, "n_items": self.n_items, "rounds": len(self.cleared), "seed": self.seed,
+        n = list(self.n_items) if isinstance(self.n_items, tuple) else self.n_items
+        return {"policy": self.policy, "n_items": n, "rounds": len(self.cleared), "seed": self.seed,
+                "items": int(sum(self.items)), "cleared_items": int(sum(self.cleared)),
                 "attempts": self.attempts, "success_rate": round(self.success_rate, 1),
                 "percent_cleared": round(self.percent_cleared, 1),
                 "planning_s": None if not self.records else round(self.planning_s, 3),
@@ -101,7 +110,7 @@ class ClutterResults:
                 "wall_s": round(self.wall_s, 1), "skipped": self.skipped}
 
     def to_dict(self) -> dict[str, Any]:
-        return {**self.summary(), "cleared": list(self.cleared), "round_end_list": list(self.round_end),
+        return {**self.summary(), "cleared": list(self.cleared), "items_list": list(self.items), "round_end_list": list(self.round_end),
                 "records": [r.to_dict() for r in self.records]}
 
     def to_json(self, **kwargs: Any) -> str:
@@ -123,14 +132,15 @@ def clutter_markdown(results: Sequence[ClutterResults]) -> str:
         s = r.summary()
         ends = ", ".join(f"{k} {v}" for k, v in s["round_end"].items())
         fails = ", ".join(f"{k} {v}" for k, v in list(s["failures"].items())[:3]) or "-"
-        lines.append(f"| {r.policy} | {len(r.cleared)} x {r.n_items} | {r.attempts} | {r.success_rate:.1f} "
+        n = f"{r.n_items[0]}-{r.n_items[1]}" if isinstance(r.n_items, tuple) else r.n_items
+        lines.append(f"| {r.policy} | {len(r.cleared)} x {n} | {r.attempts} | {r.success_rate:.1f} "
                      f"| {r.percent_cleared:.1f} | {r.planning_s:.2f} | {ends} | {fails} |")
     return "\n".join(lines) + "\n"
 
 
 def clear_tote(
     planner_or_picker: Any,
-    n_items: int = 5,
+    n_items: int | tuple[int, int] = 5,
     *,
     rounds: int = 10,
     rng: None | int | np.random.Generator = None,
@@ -140,6 +150,7 @@ def clear_tote(
     max_attempts: int | None = None,
     camera: Any = None,
     memory: bool = True,
+    max_failures: int = 3,
 ) -> ClutterResults:
     """VGN's clutter-removal protocol with a policy on rendered totes.
 
@@ -148,8 +159,9 @@ def clear_tote(
     planner_or_picker : str, CloudPolicy, PickerPolicy, Picker or Policy
         A method name (``"clutter"``, ``"haf"``...; planned on the whole cloud), a policy object, or a
         :class:`~graspkit.strategy.Picker` (thesis pipeline on the most visible item's segment).
-    n_items : int
-        Items dropped into the tote per round.
+    n_items : int or (int, int)
+        Items dropped into the tote per round, or an inclusive range each round draws from
+        (from the round's scene stream, so every policy sees the same totes).
     rounds : int
         Number of totes.
     rng : None, int or Generator
@@ -166,6 +178,8 @@ def clear_tote(
         The robot remembers its last 10 failed attempts of the round (spot and gripper; for a
         Picker the item and the strategy that failed), so it does not repeat them and tries
         something else, as the thesis's second priority does.  False = memoryless (the planner may repeat a failed grasp).
+    max_failures : int
+        A round ends after this many failed attempts in a row (3).
 
     Returns
     -------
@@ -174,24 +188,34 @@ def clear_tote(
 
     References
     ----------
-    Breyer et al., CoRL 2020 (a round ends when the tote is empty, no grasp is found or two
-    attempts fail in a row); thesis section 6.2.
+    Breyer et al., CoRL 2020 (a round ends when the tote is empty, no grasp is found or attempts
+    fail in a row); thesis section 6.2.
     """
     from ..scene import make_scene, render
 
     if not isinstance(rounds, (int, np.integer)) or rounds < 1:
         raise InvalidParameterError(f"rounds must be a positive integer, got {rounds!r}")
-    if not isinstance(n_items, (int, np.integer)) or n_items < 1:
+    if isinstance(n_items, (tuple, list)):
+        if (len(n_items) != 2 or not all(isinstance(v, (int, np.integer)) for v in n_items)
+                or not 1 <= n_items[0] <= n_items[1]):
+            raise InvalidParameterError(f"n_items must be a positive integer or a range (lo, hi) with 1 <= lo <= hi, "
+                                        f"got {n_items!r}")
+        n_items = (int(n_items[0]), int(n_items[1]))
+    elif not isinstance(n_items, (int, np.integer)) or n_items < 1:
         raise InvalidParameterError(f"n_items must be a positive integer, got {n_items!r}")
+    if not isinstance(max_failures, (int, np.integer)) or max_failures < 1:
+        raise InvalidParameterError(f"max_failures must be a positive integer, got {max_failures!r}")
     policy = as_policy(planner_or_picker)
     name = policy_name(policy)
     seed = seed_of(rng)
-    cap = int(max_attempts) if max_attempts is not None else 2 * int(n_items) + 2
-    res = ClutterResults(policy=name, n_items=int(n_items), rounds=int(rounds), seed=seed)
+    res = ClutterResults(policy=name, n_items=n_items if isinstance(n_items, tuple) else int(n_items),
+                         rounds=int(rounds), seed=seed)
     t_start = time.perf_counter()
     for k in range(int(rounds)):
         scene_rng, g = run_rngs(seed, k, name)
-        scene = make_scene(draw_items(int(n_items), scene_rng, pool), rng=scene_rng, clutter=True)
+        n = int(scene_rng.integers(n_items[0], n_items[1] + 1)) if isinstance(n_items, tuple) else int(n_items)
+        cap = int(max_attempts) if max_attempts is not None else 2 * n + 2
+        scene = make_scene(draw_items(n, scene_rng, pool), rng=scene_rng, clutter=True)
         removed, fails, end = 0, 0, "attempt limit"
         exclude: list[Any] = []
         for a in range(cap):
@@ -229,8 +253,8 @@ def clear_tote(
                     forget_last(exclude)
                     exclude.append(failure_memory(grasps, info, gripper))
                     exclude = exclude[-10:]
-                if fails >= 2:
-                    end = "two failures"
+                if fails >= max_failures:
+                    end = f"{max_failures} failures"
                     break
         else:
             if not scene.items:
@@ -238,7 +262,8 @@ def clear_tote(
         if not scene.items:
             end = "empty"
         res.cleared.append(removed)
+        res.items.append(n)
         res.round_end.append(end)
-        log.info("%s round %d: %d/%d cleared (%s)", name, k, removed, n_items, end)
+        log.info("%s round %d: %d/%d cleared (%s)", name, k, removed, n, end)
     res.wall_s = time.perf_counter() - t_start
     return res

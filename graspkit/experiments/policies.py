@@ -23,8 +23,8 @@ import numpy as np
 from ..errors import GraspkitError, ModelFileError, UnknownMethodError
 from ..grasp import Grasps
 
-__all__ = ["Policy", "CloudPolicy", "PickerPolicy", "CAUTIOUS", "default_policies", "gripper_of", "policy_name",
-           "as_policy"]
+__all__ = ["Policy", "CloudPolicy", "PickerPolicy", "CAUTIOUS", "default_policies", "clutter_policies", "gripper_of",
+           "policy_name", "as_policy"]
 
 log = logging.getLogger(__name__)
 
@@ -53,8 +53,9 @@ class CloudPolicy:
     ----------
     method : str
         ``"clutter"`` (CNA per surface, optionally with HAF / AGILE), ``"haf"``, ``"agile"``...
-    gripper : str
-        Gripper for the method (``"mixed"`` choices are given by ``params["grippers"]``).
+    gripper : str, tuple of str or None
+        Gripper for the method; a tuple plans for several (clutter mode, like ``params["grippers"]``);
+        None = the method's default (clutter mode: vacuum and Pincher).
     params : dict
         Method parameters, e.g. ``{"grippers": ("vacuum", "pincher")}`` for clutter mode.
     cautious : dict
@@ -71,7 +72,7 @@ class CloudPolicy:
     """
 
     method: str
-    gripper: str = "vacuum"
+    gripper: Any = "vacuum"
     params: Mapping[str, Any] = field(default_factory=dict)
     name: str = ""
     taboo_radius: float = 0.06
@@ -80,7 +81,9 @@ class CloudPolicy:
     def __post_init__(self) -> None:
         if not self.name:
             grippers = self.params.get("grippers")
-            g = "+".join(grippers) if grippers else self.gripper
+            if isinstance(self.gripper, (tuple, list)):
+                grippers = grippers or tuple(self.gripper)
+            g = "+".join(grippers) if grippers else (self.gripper or "default")
             planners = self.params.get("planners")
             m = self.method if not planners else f"{self.method}[{'+'.join(planners)}]"
             self.name = f"{m}:{g}"
@@ -278,6 +281,30 @@ def default_policies(*, include_agile: bool = True, include_selector: bool = Tru
                            cautious=safe))
     out.append(CloudPolicy("clutter", "vacuum", {"planners": ("cna", "haf"), "grippers": ("vacuum", "pincher")},
                            cautious=safe))
+    return out
+
+
+def clutter_policies(*, include_agile: bool = True) -> list[Any]:
+    """The dense-clutter comparison: clutter mode on the whole frame, per gripper set and planner.
+
+    * ``clutter:vacuum``, ``clutter:wide`` - every planner, one gripper;
+    * ``clutter:vacuum+wide`` - both;
+    * ``clutter:default`` - the defaults (vacuum and Pincher);
+    * ``haf:wide`` - HAF alone with the wide gripper (its trained model), on the whole frame;
+    * ``agile:pincher`` - AGILE alone (its trained two-finger model is the Pincher's).
+
+    Each policy remembers its failed spots (``avoid``) and plays safe after a failure (:data:`CAUTIOUS`).
+    """
+    safe = dict(CAUTIOUS)
+    out: list[Any] = [
+        CloudPolicy("clutter", ("vacuum",), cautious=safe),
+        CloudPolicy("clutter", ("wide",), cautious=safe),
+        CloudPolicy("clutter", ("vacuum", "wide"), cautious=safe),
+        CloudPolicy("clutter", None, name="clutter:default", cautious=safe),
+        CloudPolicy("clutter", ("wide",), {"planners": ("haf",)}, name="haf:wide", cautious=safe),
+    ]
+    if include_agile:
+        out.append(CloudPolicy("clutter", ("pincher",), {"planners": ("agile",)}, name="agile:pincher", cautious=safe))
     return out
 
 

@@ -1,38 +1,44 @@
-"""Clutter mode: ranked grasps over every item of a whole tote cloud, without segmentation.
+"""Clutter mode: ranked grasps over every item of a whole tote frame, without segmentation.
 
 The thesis's planners get one item's segment from the vision pipeline (section 4.1.3).  Its
 future work (section 6.2) asks for picking from dense clutter instead: a list of grasps over all
-items of a tote, and emptying the tote.  :func:`plan_clutter` does that:
+items of a tote, and emptying the tote.  :func:`plan_clutter` does that, GPD-style (candidates over
+the whole scene, each checked against the whole cloud):
 
-1. **Background.**  The tote's floor and walls are removed, either from the known tote geometry
-   (``background="tote"``, the ARC'17 tote centred at the cloud origin by default) or as the
-   dominant horizontal / vertical planes of the cloud (``background="planes"``).
-2. **Surfaces.**  The rest is voxelised, split into Euclidean clusters (a KD-tree pair query and
-   connected components), and each cluster into surfaces by iterative plane extraction (PROSAC,
-   :func:`graspkit.cloud.sac.extract_models`), then cylinders on what is left.  Every plane or
-   cylinder inlier set is split again into connected pieces, so one plane never spans two items.
-3. **Planning.**  CNA runs on each surface (plane surfaces with ``shape="plane"``, cylinders with
-   ``shape="cylinder"``, the rest with ``shape="auto"``) for each requested gripper; HAF and AGILE
-   run once on the whole background-free cloud (they were designed for scenes).
-4. **Ranking.**  The grasps of every source are merged and re-ranked by a clutter score: the
-   planner's own score, normalised to [0, 1] within its source (planner + gripper), plus the
-   height of the grasp in the pile (top items are free; lower ones are covered), plus a prior
-   per source (CNA + vacuum first, as the thesis's Table 4.7 does).
+1. **Container.**  The tote's floor and walls are the given ``workspace``
+   (:class:`graspkit.workspace.Tote`) or are found as the frame's dominant floor and wall planes
+   (:mod:`graspkit.strategy.clutter_tote`).  They are background: no grasp is ever planned on them,
+   and every grasp's tool point must have an item point within ``contact_radius``.
+2. **Surfaces.**  The items are voxelised, split into Euclidean clusters, and each cluster into
+   planes (PROSAC), cylinders and the rest; every inlier set is split again into connected pieces.
+3. **Candidates.**  CNA runs on each surface for each gripper; HAF and AGILE run on the whole
+   item cloud for each two-finger gripper whose model is trained (the others are reported in
+   ``info["skipped"]``).
+4. **Judging** (:mod:`graspkit.strategy.clutter_rank`).  Each grasp's tool, swept from the
+   pre-grasp, must clear the rest of the frame (every observed point, the extra ``obstacles``) and
+   the container's walls; the others are dropped and counted in ``info["dropped"]``.  The rest get
+   ``meta["p_success"]`` (:func:`graspkit.robust.p_success`) under ``imprecision``.
+5. **Ranking.**  ``rank="robust"`` (default): ``p_success + weight_clutter x clutter score``.  The
+   clutter score is the planner's score normalised within its source, the height in the pile and a
+   prior per source; with ``weight_clutter`` = 0.1 it only reorders grasps whose chances differ by
+   less than about two of the 16 perturbation samples.  ``rank="nominal"``: the clutter score alone.
 
 Every grasp carries ``meta``: ``source`` (``"cna+vacuum"``...), ``planner``, ``gripper``,
 ``surface`` (index, -1 for whole-cloud planners), ``surface_kind``, ``surface_points``,
 ``surface_center`` (3,) and ``surface_radius`` (m; the grasp position and 0 for whole-cloud
-planners), ``height`` (m above the floor) and ``planner_score``.  ``Grasps.gripper`` is the gripper of the
-best grasp, or ``"mixed"`` when several grippers were asked for; read each grasp's
+planners), ``height`` (m above the floor), ``planner_score``, ``p_success`` and ``deferred``.
+``Grasps.gripper`` is the gripper when one was asked for, or ``"mixed"``; read each grasp's
 ``meta["gripper"]``.
 
 >>> import graspkit
->>> grasps = graspkit.plan_grasps(tote_cloud, method="clutter", grippers=("vacuum", "pincher"))  # doctest: +SKIP
+>>> grasps = graspkit.plan_grasps(tote_cloud, method="clutter", gripper=("vacuum", "wide"))  # doctest: +SKIP
+>>> grasps.meta["gripper"][0], grasps.meta["p_success"][0]  # doctest: +SKIP
 
 References
 ----------
 Thesis section 6.2 (future work: clutter), section 3.1.3 (CNA), sections 3.1.1-3.1.2 (HAF and
-AGILE need no segmentation), Table 4.7 (CNA first).
+AGILE need no segmentation), Table 4.7 (CNA first); ten Pas et al., "Grasp Pose Detection in Point
+Clouds" (IJRR 2017); Mahler et al., "Dex-Net 2.0" (robust ranking).
 """
 
 from __future__ import annotations
@@ -45,21 +51,29 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..cloud.filters import voxel_grid
 from ..cloud.segment import euclidean_clusters
 from ..cloud.types import Cloud, PointsLike, as_cloud
+from ..collision import ObstacleIndex
 from ..errors import GraspkitError, InvalidParameterError, ModelFileError, UnknownMethodError
 from ..grasp import Grasps
 from ..grippers import GripperSpec, get_gripper
 from ..haf.params import grid_for_area
+from ..workspace import Tote
 from .._validate import as_rng, check_up
-from .clutter_clearance import clearance_mask
 from .clutter_params import CLUTTER_PLANNERS, ClutterParams
-from .clutter_segment import Surface, extract_surfaces, heights, remove_background
+from .clutter_rank import judge_block
+from .clutter_segment import Surface, extract_surfaces, remove_background
+from .clutter_topdown import topdown_candidates
+from .clutter_tote import Support, find_support
 
-__all__ = ["ClutterParams", "Surface", "ClutterResult", "remove_background", "euclidean_clusters",
-           "extract_surfaces", "clearance_mask", "plan_clutter", "run_clutter", "CLUTTER_PLANNERS"]
+__all__ = ["ClutterParams", "Surface", "Support", "ClutterResult", "remove_background", "euclidean_clusters",
+           "extract_surfaces", "find_support", "plan_clutter", "run_clutter", "CLUTTER_PLANNERS"]
 
 log = logging.getLogger(__name__)
+
+#: Fingertips stay this high above the floor after the pinch (m): the swept-volume margin (5 mm) plus 3 mm.
+_TIP_CLEARANCE = 0.008
 
 
 @dataclass
@@ -69,20 +83,23 @@ class ClutterResult:
     Attributes
     ----------
     grasps : Grasps
-        The merged, re-ranked grasps (best first).
+        The judged, re-ranked grasps (best first).
     surfaces : list of Surface
         The surfaces CNA planned on, highest first.
     foreground : (N,) bool
-        Input rows kept after background removal.
+        Input rows taken as items (not floor, wall or outside the container).
+    support : Support
+        The container: floor plane, walls and where they came from.
     timings : dict of str to float
-        Seconds per stage (``background``, ``surfaces``, ``cna``, ``haf``, ``agile``, ``total``).
+        Seconds per stage (``background``, ``surfaces``, ``cna``, ``haf``, ``agile``, ``judge``, ``total``).
     skipped : dict of str to str
-        Planners that could not run and why (e.g. AGILE without its trained model).
+        Planners that could not run and why (e.g. AGILE without a model for the gripper).
     """
 
     grasps: Grasps
     surfaces: list[Surface]
     foreground: np.ndarray
+    support: Support
     timings: dict[str, float]
     skipped: dict[str, str]
 
@@ -92,30 +109,30 @@ def _grippers(params: ClutterParams, gripper: GripperSpec) -> list[GripperSpec]:
 
 
 def _tag(grasps: Grasps, *, planner: str, gripper: str, surface: int, kind: str, n_points: int,
-         up: np.ndarray, params: ClutterParams, extent: tuple[np.ndarray, float] | None = None,
+         support: Support, extent: tuple[np.ndarray, float] | None = None,
          deferred: bool | np.ndarray = False) -> Grasps:
     m = len(grasps)
     centre = np.tile(extent[0], (m, 1)) if extent is not None else grasps.positions.copy()
     radius = np.full(m, extent[1] if extent is not None else 0.0)
-    return Grasps(grasps.poses, grasps.scores, grasps.widths, method=planner, gripper=gripper, meta={
+    meta = {k: v for k, v in grasps.meta.items() if k == "p_success"}
+    meta.update({
         "source": np.full(m, f"{planner}+{gripper}", dtype=object),
         "planner": np.full(m, planner, dtype=object),
         "gripper": np.full(m, gripper, dtype=object),
         "surface": np.full(m, surface, dtype=np.int64),
         "surface_kind": np.full(m, kind, dtype=object),
         "surface_points": np.full(m, n_points, dtype=np.int64),
-        "height": heights(grasps.positions, up, params) if m else np.zeros(0),
+        "height": support.heights(grasps.positions) if m else np.zeros(0),
         "planner_score": grasps.scores.copy(),
         "surface_center": centre,
         "surface_radius": radius,
         "deferred": np.broadcast_to(np.asarray(deferred, dtype=bool), (m,)).copy(),
     })
+    return Grasps(grasps.poses, grasps.scores, grasps.widths, method=planner, gripper=gripper, meta=meta)
 
 
-def _rank(grasps: Grasps, params: ClutterParams) -> Grasps:
-    """Clutter score: normalised planner score per source + relative height + source prior."""
-    if not len(grasps):
-        return grasps
+def clutter_score(grasps: Grasps, params: ClutterParams) -> np.ndarray:
+    """Normalised planner score per source x ``weight_score`` + relative height x ``weight_height`` + prior."""
     src = np.asarray(grasps.meta["source"]).astype(str)
     s = np.asarray(grasps.meta["planner_score"], dtype=np.float64)
     names, inv = np.unique(src, return_inverse=True)
@@ -129,14 +146,98 @@ def _rank(grasps: Grasps, params: ClutterParams) -> Grasps:
     hrel = (h - h.min()) / max(float(np.ptp(h)), 1e-3)
     prior_map = dict(params.source_prior)
     prior = np.array([prior_map.get(n, 0.0) for n in names])[inv]
-    score = params.weight_score * norm + params.weight_height * hrel + prior
-    if "deferred" in grasps.meta:  # surfaces where something failed go last
-        score = score - params.defer_penalty * np.asarray(grasps.meta["deferred"], dtype=bool)
-    if "clear" in grasps.meta:  # grasps whose path looks blocked come after every free one
-        score = score - 2 * params.defer_penalty * ~np.asarray(grasps.meta["clear"], dtype=bool)
+    return params.weight_score * norm + params.weight_height * hrel + prior
+
+
+def _rank(grasps: Grasps, params: ClutterParams) -> Grasps:
+    """Robust: p_success + weight_clutter x clutter score; nominal: the clutter score; deferred last."""
+    if not len(grasps):
+        return grasps
+    base = clutter_score(grasps, params)
+    if params.rank == "robust":
+        score = np.asarray(grasps.meta["p_success"], dtype=np.float64) + params.weight_clutter * base
+    else:
+        score = base
+    score = score - params.defer_penalty * np.asarray(grasps.meta["deferred"], dtype=bool)
     out = Grasps(grasps.poses, score, grasps.widths, method=grasps.method, gripper=grasps.gripper,
                  meta=grasps.meta, info=grasps.info)
     return out.sorted()
+
+
+def _pinch(poses: np.ndarray, support: Support, up: np.ndarray, params: ClutterParams) -> np.ndarray:
+    """How far (m) each two-finger grasp goes into the material: ``pinch_depth``, but the fingertips
+    stay ``_TIP_CLEARANCE`` above the floor (a thin item on the floor gets a shallower pinch)."""
+    h = support.heights(poses[:, :3, 3])
+    down = np.maximum(-(poses[:, :3, 2] @ up), 0.3)  # how much of the move is downwards
+    return np.clip((h - _TIP_CLEARANCE) / down, 0.0, params.pinch_depth)
+
+
+def _resolve(params: ClutterParams | None, kwargs: dict[str, Any]) -> ClutterParams:
+    params = params or ClutterParams()
+    names = {f.name for f in fields(ClutterParams)}
+    bad = sorted(set(kwargs) - names)
+    if bad:
+        raise InvalidParameterError(f"unknown clutter parameter(s) {bad}; valid: {sorted(names)}")
+    return replace(params, **kwargs) if kwargs else params
+
+
+def _frame_index(c: Cloud, obstacles: Any, params: ClutterParams) -> ObstacleIndex:
+    """Every observed point of the frame (voxelised) and the extra obstacles, binned once."""
+    pts = c.points[np.isfinite(c.points).all(axis=1)]
+    pts = voxel_grid(pts, params.voxel_size).points if len(pts) else np.zeros((0, 3))
+    if obstacles is not None:
+        extra = np.asarray(getattr(obstacles, "points", obstacles), dtype=np.float64)
+        if extra.size and (extra.ndim != 2 or extra.shape[1] != 3):
+            raise InvalidParameterError(f"obstacles must be an (M, 3) array in the cloud frame, got shape {extra.shape}")
+        pts = np.concatenate([pts, extra.reshape(-1, 3)])
+    return ObstacleIndex(pts, 0.02)
+
+
+class _Judge:
+    """Judges candidate blocks against one frame and collects them."""
+
+    def __init__(self, c: Cloud, fg: np.ndarray, support: Support, index: ObstacleIndex, up: np.ndarray,
+                 params: ClutterParams, rng: np.random.Generator) -> None:
+        self.fg_pts = c.points[fg]
+        self.fg_tree = cKDTree(self.fg_pts) if len(self.fg_pts) else None
+        self.support, self.index, self.up, self.params, self.rng = support, index, up, params, rng
+        self.parts: list[Grasps] = []
+        self.dropped: dict[str, int] = {}
+        self.floor = -support.offset * float(support.normal @ up)
+
+    def _near_items(self, grasps: Grasps) -> np.ndarray:
+        """Grasps whose tool point has an item point within ``contact_radius`` (never the floor)."""
+        if self.fg_tree is None:
+            return np.zeros(len(grasps), dtype=bool)
+        d, _ = self.fg_tree.query(grasps.positions, distance_upper_bound=self.params.contact_radius)
+        return np.isfinite(d)
+
+    def add(self, grasps: Grasps, g: GripperSpec, item: np.ndarray | None, **tag: Any) -> None:
+        if not len(grasps):
+            return
+        on_item = self._near_items(grasps)
+        if not on_item.all():
+            self.dropped["not on an item"] = self.dropped.get("not on an item", 0) + int((~on_item).sum())
+            grasps = grasps.filter(on_item)
+            for key in ("deferred",):
+                if isinstance(tag.get(key), np.ndarray):
+                    tag[key] = tag[key][on_item]
+        if not len(grasps):
+            return
+        if item is None:  # whole-cloud planners: the item points near the grasps
+            near = self.fg_tree.query_ball_point(grasps.positions, r=0.08)
+            rows = np.unique(np.concatenate([np.asarray(n, dtype=np.intp) for n in near]))
+            item = self.fg_pts[rows]
+        before = np.arange(len(grasps))
+        judged, dropped = judge_block(grasps.with_meta(_row=before), g, item, self.index, self.support.walls,
+                                      up=self.up, params=self.params, rng=self.rng, floor_height=self.floor)
+        for k, v in dropped.items():
+            self.dropped[k] = self.dropped.get(k, 0) + v
+        if len(judged):
+            rows = np.asarray(judged.meta["_row"], dtype=np.intp)
+            if isinstance(tag.get("deferred"), np.ndarray):
+                tag["deferred"] = tag["deferred"][rows]
+            self.parts.append(_tag(judged, gripper=g.name, support=self.support, **tag))
 
 
 def run_clutter(
@@ -146,19 +247,15 @@ def run_clutter(
     up: Any = (0.0, 0.0, 1.0),
     rng: None | int | np.random.Generator = None,
     params: ClutterParams | None = None,
+    obstacles: Any = None,
+    workspace: Tote | None = None,
     **kwargs: Any,
 ) -> ClutterResult:
-    """Clutter mode with its surfaces, timings and skipped planners (see :func:`plan_clutter`)."""
+    """Clutter mode with its surfaces, support, timings and skipped planners (see :func:`plan_clutter`)."""
     from ..planners import plan_grasps
 
     t_start = time.perf_counter()
-    params = params or ClutterParams()
-    if kwargs:
-        params = replace(params, **{k: v for k, v in kwargs.items() if k in {f.name for f in fields(ClutterParams)}})
-        bad = sorted(set(kwargs) - {f.name for f in fields(ClutterParams)})
-        if bad:
-            raise InvalidParameterError(f"unknown clutter parameter(s) {bad}; valid: "
-                                        f"{sorted(f.name for f in fields(ClutterParams))}")
+    params = _resolve(params, kwargs)
     upv = check_up(up)
     gen = as_rng(rng)
     spec = get_gripper(gripper)
@@ -166,59 +263,71 @@ def run_clutter(
     timings: dict[str, float] = {}
     skipped: dict[str, str] = {}
     t0 = time.perf_counter()
-    fg = remove_background(c, up=upv, params=params, rng=gen)
+    support = find_support(c, up=upv, params=params, workspace=workspace, rng=gen)
+    fg = support.foreground
+    index = _frame_index(c, obstacles, params)
     timings["background"] = time.perf_counter() - t0
-    parts: list[Grasps] = []
+    judge = _Judge(c, fg, support, index, upv, params, gen)
     surfaces: list[Surface] = []
     specs = _grippers(params, spec)
-    if "cna" in params.planners:
+    avoid_pos = np.array([a[0] for a in params.avoid]).reshape(-1, 3)
+    avoid_grip = np.array([a[1] for a in params.avoid], dtype=object)
+    if "cna" in params.planners or "topdown" in params.planners:
         t0 = time.perf_counter()
-        surfaces = extract_surfaces(c, up=upv, params=params, rng=gen, foreground=fg)
+        surfaces = extract_surfaces(c, up=upv, params=params, rng=gen, foreground=fg, support_heights=support.heights)
         timings["surfaces"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        avoid_pos = np.array([a[0] for a in params.avoid]).reshape(-1, 3)
-        avoid_grip = np.array([a[1] for a in params.avoid], dtype=object)
+        clusters = {}
+        for surf in surfaces:
+            clusters.setdefault(surf.cluster, []).append(surf.indices)
         for k, surf in enumerate(surfaces):  # one loop per extracted surface
-            seg = Cloud(c.points[surf.indices])
+            seg = Cloud(c.points[surf.indices], viewpoint=c.viewpoint)
             centre = seg.points.mean(axis=0)
             extent = (centre, float(np.percentile(np.linalg.norm(seg.points - centre, axis=1), 95)))
+            mates = c.points[np.concatenate(clusters[surf.cluster])]
+            item = mates[np.linalg.norm(mates - centre, axis=1) <= extent[1] + params.max_item_radius]
             shape = {"plane": "plane", "cylinder": "cylinder"}.get(surf.kind, "auto")
             banned: set[str] = set()
+            deferred = False
             if len(avoid_pos):
                 near = np.isfinite(cKDTree(seg.points).query(avoid_pos, distance_upper_bound=params.avoid_radius)[0])
                 banned = {str(x) for x in avoid_grip[near]}
                 deferred = bool(near.any())
-            else:
-                deferred = False
-            for g in specs:
+            for g in specs if "cna" in params.planners else ():
                 if g.name in banned:
                     continue
                 try:
-                    cna_kw = {"shape": shape, **dict(params.cna_params)}
-                    got = plan_grasps(seg, method="cna", gripper=g, rng=gen, up=upv, **cna_kw)
+                    got = plan_grasps(seg, method="cna", gripper=g, rng=gen, up=upv,
+                                      **{"shape": shape, **dict(params.cna_params)})
                 except GraspkitError as exc:
                     log.debug("CNA on surface %d failed: %s", k, exc)
                     continue
                 if len(got) and not g.is_suction and params.pinch_depth > 0:
                     poses = got.poses.copy()
-                    poses[:, :3, 3] += params.pinch_depth * poses[:, :3, 2]
-                    got = Grasps(poses, got.scores, got.widths, method=got.method, gripper=got.gripper,
-                                 meta=got.meta, info=got.info)
-                if len(got):
-                    parts.append(_tag(got.top(params.grasps_per_surface), planner="cna", gripper=g.name,
-                                      surface=k, kind=surf.kind, n_points=len(surf.indices), up=upv,
-                                      params=params, extent=extent, deferred=deferred))
+                    poses[:, :3, 3] += _pinch(poses, support, upv, params)[:, None] * poses[:, :3, 2]
+                    got = Grasps(poses, got.scores, got.widths, method=got.method, gripper=got.gripper)
+                judge.add(got.top(params.grasps_per_surface), g, item, planner="cna", surface=k, kind=surf.kind,
+                          n_points=len(surf.indices), extent=extent, deferred=deferred)
+            if "topdown" in params.planners:
+                for g in specs:
+                    if g.name in banned:
+                        continue
+                    got = topdown_candidates(seg.points, g, upv)
+                    if not g.is_suction and params.pinch_depth > 0:
+                        got.poses[:, :3, 3] += _pinch(got.poses, support, upv, params)[:, None] * got.poses[:, :3, 2]
+                    judge.add(got, g, item, planner="topdown", surface=k, kind=surf.kind,
+                              n_points=len(surf.indices), extent=extent, deferred=deferred)
         timings["cna"] = time.perf_counter() - t0
-    fg_cloud = Cloud(c.points[fg]) if np.count_nonzero(fg) else None
+    fg_cloud = Cloud(c.points[fg], viewpoint=c.viewpoint) if np.count_nonzero(fg) else None
     for name in ("haf", "agile"):
         if name not in params.planners:
             continue
         t0 = time.perf_counter()
         extra = dict(params.haf_params if name == "haf" else params.agile_params)
-        if name == "haf":
-            sx, sy, _ = params.tote_size
-            extra = {**grid_for_area(params.tote_origin, (sx, sy)), **extra}
-        else:  # in a tote the hand comes from above: side approaches would sweep through the walls
+        if name == "haf" and fg_cloud is not None:
+            lo, hi = fg_cloud.points.min(axis=0), fg_cloud.points.max(axis=0)
+            extra = {**grid_for_area((lo + hi) / 2, np.maximum(hi - lo, 0.02)[:2]), **extra}
+        elif name == "agile":  # in a tote the hand comes from above: side approaches would sweep through the walls
             extra = {"max_approach_angle_deg": 45.0, **extra}
         for g in specs:
             if g.kind != "parallel":
@@ -229,57 +338,52 @@ def run_clutter(
             try:
                 got = plan_grasps(fg_cloud, method=name, gripper=g, rng=gen, up=upv, **extra)
             except (ModelFileError, UnknownMethodError) as exc:
-                skipped[name] = str(exc)
-                log.info("clutter mode: %s skipped (%s)", name, exc)
-                break
-            except GraspkitError as exc:
-                skipped[name] = f"planner error: {exc}"
+                skipped[f"{name}+{g.name}"] = str(exc)
+                log.info("clutter mode: %s+%s skipped (%s)", name, g.name, exc)
                 continue
-            got = got.sorted()
+            except GraspkitError as exc:
+                skipped[f"{name}+{g.name}"] = f"planner error: {exc}"
+                continue
+            got = Grasps(got.poses, got.scores, got.widths, method=got.method, gripper=got.gripper).sorted()
             deferred = np.zeros(len(got), dtype=bool)
-            if len(got) and params.avoid:
-                spots = np.array([a[0] for a in params.avoid])
-                mine = np.array([a[1] == g.name for a in params.avoid], dtype=bool)
-                d = np.linalg.norm(got.positions[:, None, :] - spots[None], axis=2)
+            if len(got) and len(avoid_pos):
+                mine = avoid_grip == g.name
+                d = np.linalg.norm(got.positions[:, None, :] - avoid_pos[None], axis=2)
                 keep = ~np.any((d <= 6 * params.avoid_radius) & mine[None], axis=1)
                 deferred = np.any(d <= 6 * params.avoid_radius, axis=1)[keep]
                 got = got.filter(keep)
-            if len(got):
-                k = min(params.whole_cloud_grasps, len(got))
-                parts.append(_tag(got.top(k), planner=name, gripper=g.name, surface=-1, kind="scene",
-                                  n_points=len(fg_cloud), up=upv, params=params, deferred=deferred[:k]))
+            k = min(params.whole_cloud_grasps, len(got))
+            judge.add(got.top(k), g, None, planner=name, surface=-1, kind="scene", n_points=len(fg_cloud),
+                      deferred=deferred[:k])
         if not any(g.kind == "parallel" for g in specs):
             skipped.setdefault(name, "no parallel gripper requested")
         timings[name] = time.perf_counter() - t0
-    if params.check_clearance and parts:
-        from ..cloud.filters import voxel_grid
-
-        t0 = time.perf_counter()
-        obstacles = voxel_grid(c.points[fg], params.voxel_size).points if np.count_nonzero(fg) else np.zeros((0, 3))
-        flagged = []
-        for part in parts:  # one block per source / surface
-            mask = clearance_mask(part.poses, get_gripper(part.gripper), obstacles, up=upv, params=params)
-            part.meta["clear"] = mask
-            flagged.append(part)
-        parts = flagged
-        timings["clearance"] = time.perf_counter() - t0
+    parts = judge.parts
     grippers_used = sorted({g.name for g in specs})
     label = grippers_used[0] if len(grippers_used) == 1 else "mixed"
     info = {"surfaces": len(surfaces), "skipped": dict(skipped), "planners": list(params.planners),
-            "grippers": grippers_used}
+            "grippers": [g.name for g in specs], "dropped": dict(judge.dropped), "support": support.source,
+            "imprecision": list(params.imprecision), "ranking": params.rank}
     if parts:
         merged = _rank(Grasps.concatenate(parts, method="clutter"), params)
-        best = str(merged.meta["gripper"][0])
-        merged = Grasps(merged.poses, merged.scores, merged.widths, method="clutter",
-                        gripper=best if label != "mixed" else "mixed", meta=merged.meta, info=info)
+        merged = Grasps(merged.poses, merged.scores, merged.widths, method="clutter", gripper=label,
+                        meta=merged.meta, info=info)
     else:
-        why = "no item surface found" if "cna" in params.planners and not surfaces else "no planner found a grasp"
+        if not np.count_nonzero(fg):
+            why = "no item points (everything is floor or wall)"
+        elif "cna" in params.planners and not surfaces and len(params.planners) == 1:
+            why = "no item surface found"
+        elif judge.dropped:
+            why = f"every grasp was dropped ({judge.dropped})"
+        else:
+            why = "no planner found a grasp"
         if skipped:
             why += " (skipped: " + "; ".join(f"{k}: {v}" for k, v in skipped.items()) + ")"
-        merged = Grasps.empty(why, method="clutter", gripper=label, **{k: v for k, v in info.items()})
+        merged = Grasps.empty(why, method="clutter", gripper=label, **info)
     timings["total"] = time.perf_counter() - t_start
     merged.info["timings"] = dict(timings)
-    return ClutterResult(grasps=merged, surfaces=surfaces, foreground=fg, timings=timings, skipped=skipped)
+    return ClutterResult(grasps=merged, surfaces=surfaces, foreground=fg, support=support, timings=timings,
+                         skipped=skipped)
 
 
 def plan_clutter(
@@ -289,34 +393,42 @@ def plan_clutter(
     up: Any = (0.0, 0.0, 1.0),
     rng: None | int | np.random.Generator = None,
     params: ClutterParams | None = None,
+    obstacles: Any = None,
+    workspace: Tote | None = None,
     **kwargs: Any,
 ) -> Grasps:
-    """Ranked grasps over all items of a whole tote cloud, without segmentation.
+    """Ranked grasps over all items of a whole tote frame, without segmentation.
 
     Parameters
     ----------
     cloud : Cloud or (N, 3) float
         The whole tote as the camera sees it (m), organized or not; NaN rows are ignored.
     gripper : str or GripperSpec
-        Gripper used when ``grippers`` is not given.
+        Gripper used when ``grippers`` is not given.  ``plan_grasps(..., gripper=("vacuum",
+        "wide"))`` passes a tuple as ``grippers``; its default is ``("vacuum", "pincher")``.
     up : (3,) float
         Direction against gravity.
     rng : None, int or Generator
-        Seeds PROSAC and the planners.
+        Seeds PROSAC, the planners and the perturbations of ``p_success``.
     params : ClutterParams, optional
         All parameters; ``**kwargs`` override fields by name (``planners=("cna", "haf")``,
-        ``grippers=("vacuum", "pincher")``, ``background="planes"``...).
+        ``grippers=("vacuum", "wide")``, ``imprecision=(0.01, 2.0)``, ``rank="nominal"``...).
+    obstacles : (M, 3) float, optional
+        Known obstacle points besides the frame's own (cloud frame, m).
+    workspace : graspkit.workspace.Tote, optional
+        The container in the cloud frame; default: found from the frame (``background="auto"``).
 
     Returns
     -------
     Grasps
-        Best first by the clutter score; ``meta`` tags every grasp with ``source``, ``planner``,
-        ``gripper``, ``surface``, ``surface_kind``, ``surface_points``, ``height`` and
-        ``planner_score``; ``info`` holds ``timings``, ``skipped`` planners and the surface count.
-        Empty with a reason when nothing was found.
+        Best first; ``meta`` tags every grasp with ``source``, ``planner``, ``gripper``,
+        ``surface``, ``height``, ``planner_score``, ``p_success``...; ``info`` holds ``timings``,
+        ``skipped`` planners, ``dropped`` grasps per reason, the ``support`` source and the surface
+        count.  Empty with a reason when nothing was found.
 
     References
     ----------
     Thesis section 6.2 (future work: picking from dense clutter without segmentation).
     """
-    return run_clutter(cloud, gripper=gripper, up=up, rng=rng, params=params, **kwargs).grasps
+    return run_clutter(cloud, gripper=gripper, up=up, rng=rng, params=params, obstacles=obstacles,
+                       workspace=workspace, **kwargs).grasps

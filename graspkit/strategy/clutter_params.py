@@ -15,7 +15,7 @@ from ..workspace import Tote
 __all__ = ["ClutterParams", "CLUTTER_PLANNERS"]
 
 #: Planners clutter mode can combine.
-CLUTTER_PLANNERS = ("cna", "haf", "agile")
+CLUTTER_PLANNERS = ("cna", "topdown", "haf", "agile")
 
 
 @dataclass(frozen=True)
@@ -25,12 +25,16 @@ class ClutterParams:
     Parameters
     ----------
     planners : tuple of str
-        Any of ``"cna"`` (per surface), ``"haf"`` and ``"agile"`` (whole cloud).
+        Any of ``"cna"`` and ``"topdown"`` (per surface; :mod:`graspkit.strategy.clutter_topdown`),
+        ``"haf"`` and ``"agile"`` (whole cloud).  Default: all four.
     grippers : tuple of str or None
         Grippers to plan for; ``None`` = the gripper passed to the planner.  CNA plans for each;
         HAF and AGILE only for the parallel ones.
     background : str
-        ``"tote"`` (known tote box), ``"planes"`` (dominant floor/wall planes) or ``"none"``.
+        ``"auto"`` (default: the ``workspace`` tote when one is given, else the container found as
+        the frame's floor and wall planes, else the default tote below), ``"tote"`` (the
+        ``workspace`` or the default tote), ``"planes"`` (found planes only) or ``"none"``
+        (see :mod:`graspkit.strategy.clutter_tote`).
     tote_origin, tote_size, tote_east : (3,) float
         Inner floor centre, inner size (along east, north, up) and east direction of the tote in
         the cloud frame; the ARC'17 tote of :data:`graspkit.scene.ARC_TOTE` by default.
@@ -60,21 +64,33 @@ class ClutterParams:
     whole_cloud_grasps : int
         Best HAF / AGILE grasps kept.
     pinch_depth : float
-        CNA's Pincher grasps are moved this far (m) along the approach into the material: CNA aims
+        CNA's two-finger grasps are moved this far (m) along the approach into the material: CNA aims
         the fingertips at the surface, and under 1 cm of robot imprecision they then often stop
         above a soft item (docs/experiments.md, Evaluation).
-    finger_sink : float
-        Points less than this behind the fingertips do not block the fingers (soft material the
-        fingers push into, m).
-    check_clearance : bool
-        Rank last the grasps whose tool would meet a tote wall or another point of the cloud on its
-        way in (the swept volume of the cup and tool, or of the two fingers, over
-        ``approach_distance`` plus the tool length); ``meta["clear"]`` says which.  They are kept:
-        the test is conservative, and a blocked-looking grasp is better than none.
-    clearance_margin : float
-        Extra radius of the swept volume (m).
     approach_distance : float
-        Pre-grasp stand-off along the approach (m), as in the robot and outcome models.
+        Pre-grasp stand-off along the approach (m): the swept tool starts this far back.
+    imprecision : (float, float)
+        RMS position (m) and rotation (deg) error of the arm for ``p_success``: (0.01, 2.0).
+    samples : int
+        Perturbed poses per grasp for ``p_success`` (16).
+    rank : str
+        ``"robust"`` (default: ``p_success`` first, the clutter score breaks near-ties) or
+        ``"nominal"`` (the clutter score alone; ``p_success`` is still written).
+    weight_clutter : float
+        Weight of the clutter score (height, planner score, source prior; about 0 to 1.2) added to
+        ``p_success`` in the robust rank: 0.1, so it reorders grasps whose ``p_success`` differs by
+        less than two of the 16 perturbation samples.
+    max_item_radius : float
+        Suction's ``p_success`` sees the points of the surface's cluster within the surface radius
+        plus this (m) of its centre: the item's neighbourhood for the seal and the mass estimate.
+    contact_radius : float
+        A grasp's tool point must have an item point within this (m): it never aims at the floor,
+        a wall or empty space.
+    support_planes, support_tilt_deg, min_support_extent, floor_step, min_wall_height, max_height
+        The found container (:func:`graspkit.strategy.clutter_tote.find_support`): planes extracted (8),
+        the tilt a floor / wall normal may have from up / level (12 deg), the smallest extent of a
+        floor or wall plane (0.15 m), the height of floor steps that are still floor (2 cm), the
+        least height of a wall (5 cm) and the highest item point above the floor (0.5 m).
     weight_score, weight_height : float
         Weights of the normalised planner score and of the relative height in the clutter score.
     source_prior : tuple of (str, float)
@@ -98,9 +114,9 @@ class ClutterParams:
     Thesis section 6.2.
     """
 
-    planners: tuple[str, ...] = ("cna",)
+    planners: tuple[str, ...] = ("cna", "topdown", "haf", "agile")
     grippers: tuple[str, ...] | None = None
-    background: str = "tote"
+    background: str = "auto"
     tote_origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
     tote_size: tuple[float, float, float] = (0.60, 0.39, 0.33)
     tote_east: tuple[float, float, float] = (1.0, 0.0, 0.0)
@@ -108,7 +124,7 @@ class ClutterParams:
     wall_margin: float = 0.012
     voxel_size: float = 0.005
     cluster_tolerance: float = 0.0095
-    min_surface_points: int = 30
+    min_surface_points: int = 15
     plane_threshold: float = 0.004
     max_planes: int = 4
     cylinders: bool = True
@@ -117,14 +133,24 @@ class ClutterParams:
     grasps_per_surface: int = 3
     whole_cloud_grasps: int = 20
     pinch_depth: float = 0.01
-    finger_sink: float = 0.02
-    check_clearance: bool = True
-    clearance_margin: float = 0.003
     approach_distance: float = 0.10
+    imprecision: tuple[float, float] = (0.01, 2.0)
+    samples: int = 16
+    rank: str = "robust"
+    weight_clutter: float = 0.1
+    max_item_radius: float = 0.03
+    contact_radius: float = 0.015
+    support_planes: int = 8
+    support_tilt_deg: float = 12.0
+    min_support_extent: float = 0.15
+    floor_step: float = 0.02
+    min_wall_height: float = 0.05
+    max_height: float = 0.5
     weight_score: float = 0.4
     weight_height: float = 0.6
     source_prior: tuple[tuple[str, float], ...] = (("cna+vacuum", 0.15), ("cna+pincher", 0.0),
-                                                   ("haf+pincher", 0.05), ("agile+pincher", 0.05))
+                                                   ("haf+pincher", 0.05), ("agile+pincher", 0.05),
+                                                   ("cna+wide", 0.0), ("haf+wide", 0.05))
     avoid: tuple[tuple[tuple[float, float, float], str], ...] = ()
     avoid_radius: float = 0.01
     defer_penalty: float = 2.0
@@ -146,9 +172,22 @@ class ClutterParams:
             for g in grippers:
                 get_gripper(g)
             object.__setattr__(self, "grippers", grippers)
-        if self.background not in ("tote", "planes", "none"):
-            raise InvalidParameterError(f"ClutterParams.background must be 'tote', 'planes' or 'none', "
+        if self.background not in ("auto", "tote", "planes", "none"):
+            raise InvalidParameterError(f"ClutterParams.background must be 'auto', 'tote', 'planes' or 'none', "
                                         f"got {self.background!r}")
+        if self.rank not in ("robust", "nominal"):
+            raise InvalidParameterError(f"ClutterParams.rank must be 'robust' or 'nominal', got {self.rank!r}")
+        from ..robust.params import check_imprecision
+
+        check_imprecision(self.imprecision)
+        object.__setattr__(self, "imprecision", tuple(float(v) for v in self.imprecision))
+        for name, lo, hi in (("support_tilt_deg", 1.0, 45.0), ("min_support_extent", 0.01, 5.0),
+                             ("floor_step", 0.0, 0.1), ("min_wall_height", 0.0, 1.0), ("max_height", 0.01, 5.0),
+                             ("weight_clutter", 0.0, 10.0), ("max_item_radius", 0.0, 0.5),
+                             ("contact_radius", 0.001, 0.1)):
+            v = getattr(self, name)
+            if not np.isfinite(v) or not lo <= v <= hi:
+                raise InvalidParameterError(f"ClutterParams.{name} must be in [{lo}, {hi}], got {v!r}")
         for name in ("tote_origin", "tote_size", "tote_east"):
             v = np.asarray(getattr(self, name), dtype=np.float64).reshape(-1)
             if v.shape != (3,) or not np.isfinite(v).all():
@@ -156,8 +195,7 @@ class ClutterParams:
             object.__setattr__(self, name, tuple(float(x) for x in v))
         if min(self.tote_size) <= 0:
             raise InvalidParameterError(f"ClutterParams.tote_size must be > 0 m, got {self.tote_size!r}")
-        for name in ("floor_margin", "wall_margin", "pinch_depth", "finger_sink", "clearance_margin",
-                     "approach_distance"):
+        for name in ("floor_margin", "wall_margin", "pinch_depth", "approach_distance"):
             v = getattr(self, name)
             if not np.isfinite(v) or not 0 <= v <= 0.3:
                 raise InvalidParameterError(f"ClutterParams.{name} must be in [0, 0.3] m, got {v!r}")
@@ -166,7 +204,8 @@ class ClutterParams:
             if not np.isfinite(v) or not 0 < v <= 0.1:
                 raise InvalidParameterError(f"ClutterParams.{name} must be in (0, 0.1] m, got {v!r}")
         for name, lo in (("min_surface_points", 3), ("max_planes", 0), ("max_surfaces", 1),
-                         ("grasps_per_surface", 1), ("whole_cloud_grasps", 1)):
+                         ("grasps_per_surface", 1), ("whole_cloud_grasps", 1), ("samples", 2),
+                         ("support_planes", 1)):
             v = getattr(self, name)
             if not isinstance(v, (int, np.integer)) or v < lo:
                 raise InvalidParameterError(f"ClutterParams.{name} must be an int >= {lo}, got {v!r}")

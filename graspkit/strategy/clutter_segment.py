@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -61,7 +61,7 @@ def heights(points: np.ndarray, up: np.ndarray, params: ClutterParams) -> np.nda
 
 
 def remove_background(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), params: ClutterParams | None = None,
-                      rng: None | int | np.random.Generator = None) -> np.ndarray:
+                      rng: None | int | np.random.Generator = None, workspace: Any = None) -> np.ndarray:
     """Mask of the points that are not tote floor, tote walls or outside the tote.
 
     Parameters
@@ -71,9 +71,12 @@ def remove_background(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), params: 
     up : (3,) float
         Direction against gravity.
     params : ClutterParams, optional
-        ``background`` selects the method: the known tote box, the dominant planes, or none.
+        ``background`` selects the method: the workspace or found planes (``"auto"``), the known
+        tote box, the found planes, or none.
     rng : None, int or Generator
-        Seeds the plane extraction of ``background="planes"``.
+        Seeds the plane extraction.
+    workspace : graspkit.workspace.Tote, optional
+        The known container.
 
     Returns
     -------
@@ -83,57 +86,15 @@ def remove_background(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), params: 
     ----------
     Thesis section 6.2; section 3.1.3 (PROSAC planes).
     """
-    params = params or ClutterParams()
-    upv = check_up(up)
-    cloud = as_cloud(points)
-    p = cloud.points
-    finite = np.isfinite(p).all(axis=1)
-    if params.background == "none":
-        return finite
-    if params.background == "tote":
-        return params.tote.inside(p, upv, floor_margin=params.floor_margin, wall_margin=params.wall_margin)
-    return _remove_planes(p, finite, upv, params, as_rng(rng))
+    from .clutter_tote import find_support
 
-
-def _remove_planes(p: np.ndarray, finite: np.ndarray, up: np.ndarray, params: ClutterParams,
-                   rng: np.random.Generator) -> np.ndarray:
-    """Drop large horizontal planes at the bottom and large vertical planes at the sides."""
-    from ..cloud.filters import voxel_grid
-    from ..cloud.sac import extract_models
-
-    idx = np.flatnonzero(finite)
-    vox = voxel_grid(p[idx], 2 * params.voxel_size, return_inverse=True)
-    vp = vox.points
-    keep_vox = np.ones(len(vp), dtype=bool)
-    if len(vp) < 50:
-        return finite
-    models = extract_models(vp, "plane", n_models=6, min_inliers=max(50, int(0.05 * len(vp))),
-                            threshold=2 * params.plane_threshold, rng=rng)
-    floor_h = None
-    for plane, mask in models:
-        nrm = np.asarray(plane.normal, dtype=np.float64)
-        pts = vp[mask]
-        ext = np.ptp(pts - pts.mean(axis=0), axis=0)
-        big = np.sort(ext)[-2] > 0.2  # a face wider than 20 cm both ways: tote, not an item
-        horizontal = abs(np.dot(nrm, up)) > np.cos(np.radians(10))
-        vertical = abs(np.dot(nrm, up)) < np.sin(np.radians(10))
-        if big and horizontal:
-            h = float(np.median(pts @ up))
-            if floor_h is None or h < floor_h:
-                floor_h = h
-            keep_vox &= ~mask
-        elif big and vertical:
-            keep_vox &= ~mask
-    keep = np.zeros(len(p), dtype=bool)
-    keep[idx] = keep_vox[vox.inverse]
-    if floor_h is not None:
-        keep &= np.where(finite, np.where(finite[:, None], p, 0.0) @ up, -np.inf) > floor_h + params.floor_margin
-    return keep
+    return find_support(points, up=up, params=params, workspace=workspace, rng=rng).foreground
 
 
 def extract_surfaces(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), params: ClutterParams | None = None,
                      rng: None | int | np.random.Generator = None,
-                     foreground: np.ndarray | None = None) -> list[Surface]:
+                     foreground: np.ndarray | None = None,
+                     support_heights: Callable[[np.ndarray], np.ndarray] | None = None) -> list[Surface]:
     """Split a tote cloud into item surfaces: background removal, clusters, planes, cylinders.
 
     Parameters
@@ -147,6 +108,8 @@ def extract_surfaces(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), params: C
         Seeds PROSAC.
     foreground : (N,) bool, optional
         A precomputed :func:`remove_background` mask.
+    support_heights : callable, optional
+        Heights above the floor of (K, 3) points (m); default the default tote's floor.
 
     Returns
     -------
@@ -212,7 +175,7 @@ def extract_surfaces(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), params: C
             for s in range(int(sub_lab.max()) + 1 if len(sub_lab) else 0):
                 pieces.append((members[sub_lab == s], kind, c))
     surfaces = []
-    h_vox = heights(vp, upv, params)
+    h_vox = support_heights(vp) if support_heights is not None else heights(vp, upv, params)
     for members, kind, c in pieces:
         sel = np.zeros(len(vp), dtype=bool)
         sel[members] = True
