@@ -134,7 +134,9 @@ def plan_grasps(
     if isinstance(choice, (tuple, list)):
         if not choice:
             raise InvalidParameterError("gripper must name at least one gripper, got an empty sequence")
-        params["grippers"] = tuple(get_gripper(g).name if isinstance(g, GripperSpec) else g for g in choice)
+        names = tuple(get_gripper(g).name if isinstance(g, GripperSpec) else g for g in choice)
+        if gripper is not None or "grippers" not in params:  # a default pair never overrides grippers=
+            params["grippers"] = names
         choice = choice[0]
     spec = get_gripper(choice)
     cloud = as_cloud(points)

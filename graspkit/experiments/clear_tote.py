@@ -25,7 +25,10 @@ from ..errors import InvalidParameterError, ModelFileError, UnknownMethodError
 from .pick_step import PickRecord, draw_items, execute_pick, failure_memory, forget_last, run_rngs, seed_of
 from .policies import as_policy, policy_name
 
-__all__ = ["ClutterResults", "clutter_markdown", "clear_tote"]
+__all__ = ["ClutterResults", "clutter_markdown", "clear_tote", "dense_clutter", "DENSE_ITEMS"]
+
+#: Items per tote of the dense-clutter comparison: each tote draws 6 to 10.
+DENSE_ITEMS = (6, 10)
 
 log = logging.getLogger(__name__)
 
@@ -267,3 +270,42 @@ def clear_tote(
         log.info("%s round %d: %d/%d cleared (%s)", name, k, removed, n, end)
     res.wall_s = time.perf_counter() - t_start
     return res
+
+
+def dense_clutter(rounds: int = 10, *, rng: None | int | np.random.Generator = 0, policies: Sequence[Any] | None = None,
+                  progress: Any = None) -> dict[str, Any]:
+    """The dense-clutter comparison of the experiments' clutter stage.
+
+    :func:`clear_tote` with every policy of :func:`~graspkit.experiments.policies.clutter_policies`
+    on the same ``rounds`` totes of :data:`DENSE_ITEMS` items (stacked and touching: the scene's
+    clutter drop), until a tote is empty or 3 attempts fail in a row.
+
+    Parameters
+    ----------
+    rounds : int
+        Totes per policy.
+    rng : None, int or Generator
+        Seed of the totes.
+    policies : sequence, optional
+        Default :func:`~graspkit.experiments.policies.clutter_policies`.
+    progress : callable, optional
+        Called with each policy's name when it is done.
+
+    Returns
+    -------
+    dict
+        ``markdown`` (the table), ``result`` (each policy's summary), ``doc`` and ``wall_s``.
+    """
+    from .policies import clutter_policies
+
+    t0 = time.perf_counter()
+    out = []
+    for pol in (clutter_policies() if policies is None else policies):
+        out.append(clear_tote(pol, DENSE_ITEMS, rounds=rounds, rng=rng))
+        if progress is not None:
+            progress(policy_name(pol))
+    return {"present": True, "function": "graspkit.experiments.clear_tote.dense_clutter",
+            "doc": f"{rounds} totes of {DENSE_ITEMS[0]}-{DENSE_ITEMS[1]} stacked items per policy, clutter mode on the "
+                   "whole frame, until the tote is empty or 3 attempts fail in a row",
+            "markdown": clutter_markdown(out), "result": [r.summary() for r in out],
+            "wall_s": time.perf_counter() - t0}

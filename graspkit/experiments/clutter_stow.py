@@ -16,7 +16,7 @@ import time
 from dataclasses import asdict, dataclass
 from typing import Any, Sequence
 
-from .clear_tote import ClutterResults, clear_tote, clutter_markdown
+from .clear_tote import ClutterResults, clear_tote, clutter_markdown, dense_clutter
 from .policies import default_policies, policy_name
 from .stow import MotionModel, StowResults, stow_markdown, stow_task
 
@@ -121,7 +121,8 @@ def clutter_and_stow(p: Any, bar: Any = None) -> dict[str, Any]:
     """The clutter and stow sections of an experiments run.
 
     Tote clearing (:func:`~graspkit.experiments.clear_tote.clear_tote`) and the stow task
-    (:func:`~graspkit.experiments.stow.stow_task`) for every policy of :func:`default_policies`.
+    (:func:`~graspkit.experiments.stow.stow_task`) for every policy of :func:`default_policies`, and
+    the dense-clutter comparison (:func:`~graspkit.experiments.clear_tote.dense_clutter`).
 
     Parameters
     ----------
@@ -142,10 +143,12 @@ def clutter_and_stow(p: Any, bar: Any = None) -> dict[str, Any]:
             bar.update(1)
     out["clutter"] = {"present": True, "function": "graspkit.experiments.clear_tote.clear_tote",
                       "doc": f"VGN's clutter-removal protocol: {p.clutter_rounds} totes of {p.clutter_items} items "
-                             "per policy, a round ends when the tote is empty, no grasp is found or two attempts "
+                             "per policy, a round ends when the tote is empty, no grasp is found or three attempts "
                              "fail in a row",
                       "markdown": clutter_markdown(cl), "result": [c.summary() for c in cl],
                       "wall_s": time.perf_counter() - t0}
+    out["dense"] = dense_clutter(p.clutter_rounds, rng=p.seed,
+                                 progress=None if bar is None else (lambda name: bar.update(1)))
     t0 = time.perf_counter()
     st = []
     for pol in policies:

@@ -299,7 +299,7 @@ def write_experiments(res: ExperimentResults, out_dir: str | Path, *, figures: b
 
     # clutter and stow, selector
     md = ["# Clutter clearing, the stow task and the learned selector", ""]
-    for key, title in (("clutter", "Clutter clearing"), ("stow", "Stow task")):
+    for key, title in (("clutter", "Clutter clearing"), ("dense", "Dense clutter, whole frame"), ("stow", "Stow task")):
         d = res.clutter.get(key, {}) if isinstance(res.clutter, dict) else {}
         md += [f"## {title}", ""]
         if not d:

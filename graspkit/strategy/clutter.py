@@ -313,8 +313,12 @@ def run_clutter(
                     if g.name in banned:
                         continue
                     got = topdown_candidates(seg.points, g, upv)
-                    if not g.is_suction and params.pinch_depth > 0:
-                        got.poses[:, :3, 3] += _pinch(got.poses, support, upv, params)[:, None] * got.poses[:, :3, 2]
+                    if not g.is_suction and params.pinch_depth > 0:  # the full pinch, and a third of it
+                        deep = _pinch(got.poses, support, upv, params)
+                        both = np.concatenate([got.poses, got.poses])
+                        both[:, :3, 3] += np.r_[deep, deep / 3][:, None] * both[:, :3, 2]
+                        got = Grasps(both, np.r_[got.scores, got.scores - 0.05], np.r_[got.widths, got.widths],
+                                     method=got.method, gripper=got.gripper)
                     judge.add(got, g, item, planner="topdown", surface=k, kind=surf.kind,
                               n_points=len(surf.indices), extent=extent, deferred=deferred)
         timings["cna"] = time.perf_counter() - t0

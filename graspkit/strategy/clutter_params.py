@@ -86,10 +86,10 @@ class ClutterParams:
     contact_radius : float
         A grasp's tool point must have an item point within this (m): it never aims at the floor,
         a wall or empty space.
-    support_planes, support_tilt_deg, min_support_extent, floor_step, min_wall_height, max_height
+    support_planes, support_tilt_deg, min_support_extent, floor_step, min_step_extent, min_wall_height, max_height
         The found container (:func:`graspkit.strategy.clutter_tote.find_support`): planes extracted (8),
         the tilt a floor / wall normal may have from up / level (12 deg), the smallest extent of a
-        floor or wall plane (0.15 m), the height of floor steps that are still floor (2 cm), the
+        floor or wall plane (0.15 m), the height of height of floor levels about the floor plane that are still floor (2 cm), the least extent of such a level both ways (0.3 m: wider than any ARC'17 item's second side, 0.19 m), the
         least height of a wall (5 cm) and the highest item point above the floor (0.5 m).
     weight_score, weight_height : float
         Weights of the normalised planner score and of the relative height in the clutter score.
@@ -144,6 +144,7 @@ class ClutterParams:
     support_tilt_deg: float = 12.0
     min_support_extent: float = 0.15
     floor_step: float = 0.02
+    min_step_extent: float = 0.3
     min_wall_height: float = 0.05
     max_height: float = 0.5
     weight_score: float = 0.4
@@ -152,7 +153,7 @@ class ClutterParams:
                                                    ("haf+pincher", 0.05), ("agile+pincher", 0.05),
                                                    ("cna+wide", 0.0), ("haf+wide", 0.05))
     avoid: tuple[tuple[tuple[float, float, float], str], ...] = ()
-    avoid_radius: float = 0.01
+    avoid_radius: float = 0.03
     defer_penalty: float = 2.0
     cna_params: Mapping[str, Any] = field(default_factory=dict)
     haf_params: Mapping[str, Any] = field(default_factory=dict)
@@ -182,7 +183,7 @@ class ClutterParams:
         check_imprecision(self.imprecision)
         object.__setattr__(self, "imprecision", tuple(float(v) for v in self.imprecision))
         for name, lo, hi in (("support_tilt_deg", 1.0, 45.0), ("min_support_extent", 0.01, 5.0),
-                             ("floor_step", 0.0, 0.1), ("min_wall_height", 0.0, 1.0), ("max_height", 0.01, 5.0),
+                             ("floor_step", 0.0, 0.1), ("min_step_extent", 0.01, 5.0), ("min_wall_height", 0.0, 1.0), ("max_height", 0.01, 5.0),
                              ("weight_clutter", 0.0, 10.0), ("max_item_radius", 0.0, 0.5),
                              ("contact_radius", 0.001, 0.1)):
             v = getattr(self, name)

@@ -2,9 +2,9 @@
 
 CNA needs a fitted plane or cylinder with enough upward normals; a small or thin surface (a pair
 of scissors' handle, a whisk's wires, a glass's rim) has none.  :func:`topdown_candidates` gives
-every surface, whatever its shape, candidates along ``-up`` above its centroid, at the highest
-point within a cup radius: one for suction, two for fingers (closing across the surface's
-narrower horizontal axis, then across the wider).  They are judged like every other candidate
+every surface, whatever its shape, candidates along ``-up``: above its centroid at the highest
+point within a cup radius, and at its highest point; for fingers at four rolls each (closing
+across the surface's narrower horizontal axis first, then every 45 degrees).  They are judged like every other candidate
 (:mod:`graspkit.strategy.clutter_rank`).
 
 References
@@ -37,7 +37,8 @@ def topdown_candidates(points: np.ndarray, gripper: GripperSpec, up: np.ndarray)
     Returns
     -------
     Grasps
-        One (suction) or two (fingers) grasps, scores 1 and 0.5; widths the maximum opening.
+        Up to 2 (suction) or 8 (fingers) grasps; score 1 at the centroid, 0.8 at the highest point,
+        0.1 less off the narrower axis; widths the maximum opening.
     """
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     c = pts.mean(axis=0)
@@ -48,15 +49,22 @@ def topdown_candidates(points: np.ndarray, gripper: GripperSpec, up: np.ndarray)
     major /= max(np.linalg.norm(major), 1e-12)
     minor = np.cross(up, major)
     lateral = np.linalg.norm(flat, axis=1)
-    near = lateral <= max(gripper.cup_radius, 0.0175)
     h = pts @ up
-    top = float(np.max(h[near])) if near.any() else float(np.max(h))
-    pos = c + (top - c @ up) * up
+    near = lateral <= max(gripper.cup_radius, 0.0175)
+    spots = [c + ((float(np.max(h[near])) if near.any() else float(np.max(h))) - c @ up) * up]
+    hi = pts[int(np.argmax(h))]  # the surface's highest point, when it is away from the centroid
+    if np.linalg.norm((hi - spots[0]) - ((hi - spots[0]) @ up) * up) > 0.01:
+        spots.append(hi)
     z = -up
-    closings = [major] if gripper.is_suction else [minor, major]
-    poses = np.tile(np.eye(4), (len(closings), 1, 1))
-    for i, x in enumerate(closings):  # at most two
-        poses[i, :3, 0], poses[i, :3, 1], poses[i, :3, 2], poses[i, :3, 3] = x, np.cross(z, x), z, pos
-    scores = np.array([1.0, 0.5][: len(closings)])
-    widths = np.full(len(closings), np.nan if gripper.is_suction else gripper.max_opening)
+    rolls = [0.0] if gripper.is_suction else [0.0, np.pi / 4, np.pi / 2, 3 * np.pi / 4]
+    rows = []
+    for k, pos in enumerate(spots):  # at most 2 spots x 4 rolls
+        for r in rolls:
+            x = np.cos(r) * minor + np.sin(r) * major  # roll 0: closing across the narrower axis
+            T = np.eye(4)
+            T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(z, x), z, pos
+            rows.append((T, (1.0 if k == 0 else 0.8) - 0.1 * (r > 0)))
+    poses = np.stack([r[0] for r in rows])
+    scores = np.array([r[1] for r in rows])
+    widths = np.full(len(rows), np.nan if gripper.is_suction else gripper.max_opening)
     return Grasps(poses, scores, widths, method="topdown", gripper=gripper.name)

@@ -7,8 +7,7 @@ floor and the walls and gives the walls to the swept-volume test
 * a known :class:`graspkit.workspace.Tote` (``workspace=``): its inner box;
 * otherwise the container is *found*: the dominant planes of the frame (PROSAC,
   :func:`graspkit.cloud.sac.extract_models`, on a 1 cm voxel grid).  The floor is the largest plane
-  within ``support_tilt_deg`` of ``up``; planes at most ``floor_step`` above it (an embossed floor)
-  are floor too.  A wall is a large plane perpendicular to the floor (within the same angle) that
+  within ``support_tilt_deg`` of ``up``.  A wall is a large plane perpendicular to the floor (within the same angle) that
   rises at least ``min_wall_height`` above it.  A wall's free side is the camera's side (the camera
   sees a tote wall's inner face); the camera is the cloud's ``viewpoint`` when it has one, else
   a point 1 m above the middle of the floor.  Where no wall is seen (a near wall shows only its
@@ -17,6 +16,10 @@ floor and the walls and gives the walls to the swept-volume test
   ``floor_margin``, on the free side of every wall by ``wall_margin``, and within ``max_height`` of
   the floor;
 * when no floor plane is found, the default tote of :class:`ClutterParams` (``tote_origin``...).
+
+Either way the floor may have levels: level planes within ``floor_step`` of the floor plane that
+are wider than any item both ways (``min_step_extent``) are floor too (the ARC'17 bin's embossed
+floor has levels from -7 to +20 mm about its best plane, each spread over the whole bin).
 
 References
 ----------
@@ -65,8 +68,38 @@ class Support:
     source: str
 
     def heights(self, points: np.ndarray) -> np.ndarray:
-        """Height of ``(N, 3)`` points above the floor (m)."""
+        """Height of ``(N, 3)`` points above the floor plane (m)."""
         return np.asarray(points, dtype=np.float64).reshape(-1, 3) @ self.normal + self.offset
+
+
+def _floor_levels(p: np.ndarray, cand: np.ndarray, normal: np.ndarray, offset: float, params: ClutterParams,
+                  rng: np.random.Generator) -> np.ndarray:
+    """Rows of ``cand`` on the floor's raised or sunken levels: level planes at most ``floor_step``
+    from the floor plane that are wider than any item both ways (``min_step_extent``).
+
+    A real bin's floor is not one plane: the ARC'17 bin's embossed floor, seen by its SR300, has
+    levels from -7 to +20 mm about its best plane, each spread over the whole bin."""
+    from ..cloud.filters import voxel_grid
+    from ..cloud.sac import extract_models
+
+    out = np.zeros(len(p), dtype=bool)
+    q = np.where(cand[:, None], p, 0.0)
+    band = cand & (np.abs(q @ normal + offset) <= params.floor_step)
+    idx = np.flatnonzero(band)
+    if len(idx) < 50:
+        return out
+    vox = voxel_grid(p[idx], 2 * params.voxel_size, return_inverse=True)
+    vp = vox.points
+    level = np.zeros(len(vp), dtype=bool)
+    cos_t = np.cos(np.radians(params.support_tilt_deg))
+    for plane, mask in extract_models(vp, "plane", n_models=6, min_inliers=50, threshold=params.plane_threshold,
+                                      rng=rng):
+        pts = vp[mask]
+        ext = np.sort(np.ptp(pts - pts.mean(axis=0), axis=0))[-2]
+        if abs(float(np.asarray(plane.normal) @ normal)) >= cos_t and ext >= params.min_step_extent:
+            level |= mask
+    out[idx] = level[vox.inverse]
+    return out
 
 
 def tote_walls(tote: Tote, up: np.ndarray) -> Walls:
@@ -77,9 +110,13 @@ def tote_walls(tote: Tote, up: np.ndarray) -> Walls:
     return Walls.box(T, tote.inner_size)
 
 
-def _from_tote(p: np.ndarray, tote: Tote, up: np.ndarray, params: ClutterParams, source: str) -> Support:
-    fg = tote.inside(p, up, floor_margin=params.floor_margin, wall_margin=params.wall_margin)
-    return Support(fg, up.copy(), -tote.floor_height(up), tote_walls(tote, up), source)
+def _from_tote(p: np.ndarray, tote: Tote, up: np.ndarray, params: ClutterParams, source: str,
+               rng: np.random.Generator) -> Support:
+    offset = -tote.floor_height(up)
+    inside = tote.inside(p, up, floor_margin=-params.floor_step, wall_margin=params.wall_margin)
+    h = np.where(inside[:, None], p, 0.0) @ up + offset
+    fg = inside & (h > params.floor_margin) & ~_floor_levels(p, inside, up, offset, params, rng)
+    return Support(fg, up.copy(), offset, tote_walls(tote, up), source)
 
 
 def _viewpoint(cloud: Cloud, floor_pts: np.ndarray, up: np.ndarray) -> np.ndarray:
@@ -122,15 +159,15 @@ def find_support(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), params: Clutt
     if mode == "none":
         return Support(finite, upv.copy(), 0.0, None, "none")
     if workspace is not None and mode in ("auto", "tote"):
-        return _from_tote(p, workspace, upv, params, "workspace")
+        return _from_tote(p, workspace, upv, params, "workspace", as_rng(rng))
     if mode == "tote":
-        return _from_tote(p, params.tote, upv, params, "default tote")
+        return _from_tote(p, params.tote, upv, params, "default tote", as_rng(rng))
     found = _find_planes(cloud, finite, upv, params, as_rng(rng))
     if found is not None:
         return found
     if mode == "planes":  # nothing found: everything finite may be an item
         return Support(finite, upv.copy(), 0.0, None, "none")
-    return _from_tote(p, params.tote, upv, params, "default tote")
+    return _from_tote(p, params.tote, upv, params, "default tote", as_rng(rng))
 
 
 def _find_planes(cloud: Cloud, finite: np.ndarray, up: np.ndarray, params: ClutterParams,
@@ -166,11 +203,7 @@ def _find_planes(cloud: Cloud, finite: np.ndarray, up: np.ndarray, params: Clutt
     if not horiz:
         return None
     _, normal, offset, _ = max(horiz, key=lambda h: h[0])
-    floor_vox = np.zeros(len(vp), dtype=bool)
-    for _, n, d, mask in horiz:  # an embossed floor: level planes just above the floor are floor too
-        hh = vp[mask] @ normal + offset
-        if float(np.median(hh)) <= params.floor_step and n @ normal > cos_t:
-            floor_vox |= mask
+    floor_vox = np.abs(vp @ normal + offset) <= 2 * params.plane_threshold
     eye = _viewpoint(cloud, vp[floor_vox], normal)
     rows, tops = [np.r_[normal, offset]], [np.inf]
     wall_vox = np.zeros(len(vp), dtype=bool)
@@ -199,12 +232,13 @@ def _find_planes(cloud: Cloud, finite: np.ndarray, up: np.ndarray, params: Clutt
     planes = np.array(rows)
     q = np.where(finite[:, None], p, 0.0)
     h = q @ normal + offset
-    fg = finite & (h > params.floor_margin) & (h < params.max_height)
+    inside = finite & (h < params.max_height)
     for row in planes[1:]:  # inside every wall, at any height (a heap above the rim is still inside)
-        fg &= q @ row[:3] + row[3] > params.wall_margin
+        inside &= q @ row[:3] + row[3] > params.wall_margin
     on_wall = np.zeros(len(p), dtype=bool)
-    on_wall[idx] = (wall_vox | floor_vox)[vox.inverse]
-    fg &= ~on_wall
+    on_wall[idx] = wall_vox[vox.inverse]
+    inside &= ~on_wall
+    fg = inside & (h > params.floor_margin) & ~_floor_levels(p, inside, normal, offset, params, rng)
     # Walls measure rim heights along ``up`` from the cloud origin: shift the tops by the floor offset
     walls = Walls(planes, normal.copy(), np.array([np.inf] + [t - offset for t in tops[1:]]))
     return Support(fg, normal, offset, walls, "planes")

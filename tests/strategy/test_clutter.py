@@ -33,9 +33,10 @@ def _synthetic_tote(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     return pts, labels
 
 
-def test_tote_background_keeps_only_items() -> None:
+@pytest.mark.parametrize("background", ["tote", "auto"])
+def test_tote_background_keeps_only_items(background: str) -> None:
     pts, labels = _synthetic_tote(np.random.default_rng(0))
-    keep = remove_background(pts)
+    keep = remove_background(pts, params=ClutterParams(background=background), rng=0)
     assert np.all(labels[keep] > 0)
     assert np.mean(keep[labels > 0]) > 0.9
 
@@ -87,7 +88,7 @@ def test_plan_grasps_clutter_ranks_grasps_over_both_items() -> None:
     grasps = graspkit.plan_grasps(pts, method="clutter", gripper="vacuum", rng=0)
     assert len(grasps) >= 2
     assert np.all(np.diff(grasps.scores) <= 1e-12)
-    assert set(grasps.meta["source"]) == {"cna+vacuum"}
+    assert "cna+vacuum" in set(grasps.meta["source"]) and set(grasps.meta["source"]) <= {"cna+vacuum", "topdown+vacuum"}
     assert set(grasps.meta["surface"]) == {0, 1}
     # the higher box is ranked first; grasps sit on the box tops and approach downwards
     assert grasps.positions[0, 2] == pytest.approx(0.11, abs=0.005)
@@ -97,9 +98,14 @@ def test_plan_grasps_clutter_ranks_grasps_over_both_items() -> None:
 
 def test_both_grippers_are_tagged_per_grasp() -> None:
     pts, _ = _synthetic_tote(np.random.default_rng(5))
-    grasps = graspkit.plan_grasps(pts, method="clutter", grippers=("vacuum", "pincher"), rng=0)
-    assert grasps.gripper == "mixed"
-    assert set(grasps.meta["gripper"]) == {"vacuum", "pincher"}
+    grasps = graspkit.plan_grasps(pts, method="clutter", gripper=("vacuum", "wide"), rng=0)
+    assert grasps.gripper == "mixed" and grasps.info["grippers"] == ["vacuum", "wide"]
+    assert set(grasps.meta["gripper"]) == {"vacuum", "wide"}
+    assert np.all((grasps.meta["p_success"] >= 0) & (grasps.meta["p_success"] <= 1))
+    # the same through the keyword, and the default pair
+    again = graspkit.plan_grasps(pts, method="clutter", grippers=("vacuum", "wide"), rng=0)
+    np.testing.assert_allclose(again.poses, grasps.poses)
+    assert graspkit.plan_grasps(pts, method="clutter", rng=0).info["grippers"] == ["vacuum", "pincher"]
     assert np.all(grasps.meta["source"] == grasps.meta["planner"] + "+" + grasps.meta["gripper"])
 
 
@@ -115,7 +121,7 @@ def test_whole_cloud_planners_run_or_are_reported_skipped() -> None:
 def test_empty_tote_gives_no_grasp_with_reason() -> None:
     pts, labels = _synthetic_tote(np.random.default_rng(7))
     grasps = graspkit.plan_grasps(pts[labels == 0], method="clutter", rng=0)
-    assert len(grasps) == 0 and "surface" in grasps.reason
+    assert len(grasps) == 0 and "item" in grasps.reason
 
 
 def test_bad_parameters_raise() -> None:
@@ -141,41 +147,34 @@ def test_rendered_tote_grasps_cover_several_items() -> None:
     assert len(touched - {None}) >= 2
 
 
-def _down(x: float, y: float, z: float) -> np.ndarray:
-    pose = np.diag([1.0, -1.0, -1.0, 1.0])
-    pose[:3, 3] = (x, y, z)
-    return pose
-
-
-def test_clearance_rejects_paths_through_points_and_walls() -> None:
-    from graspkit.grippers import PINCHER, VACUUM
-    from graspkit.strategy.clutter import clearance_mask
-
-    free, blocked = _down(0.0, 0.0, 0.05), _down(0.1, 0.0, 0.05)
-    over = np.array([[0.1, 0.005, 0.12]])  # 7 cm above the second cup, on its axis
-    assert clearance_mask(np.stack([free, blocked]), VACUUM, over).tolist() == [True, False]
-    # the same point between the open fingers does not block them, beside them it does
-    beside = np.array([[0.1 + 0.022, 0.0, 0.12]])
-    assert clearance_mask(blocked[None], PINCHER, over).tolist() == [True]
-    assert clearance_mask(blocked[None], PINCHER, beside).tolist() == [False]
-    # a cup tilted 60 deg towards the east wall, near it: its tool crosses the wall below the rim
-    c, s = np.cos(np.radians(60)), np.sin(np.radians(60))
-    tilted = np.eye(4)
-    tilted[:3, :3] = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]) @ np.diag([1.0, -1.0, -1.0])
-    tilted[:3, 3] = (0.25, 0.0, 0.05)
-    assert clearance_mask(tilted[None], VACUUM, np.zeros((0, 3))).tolist() == [False]
+def test_a_grasp_under_an_overhang_is_dropped() -> None:
+    pts, labels = _synthetic_tote(np.random.default_rng(9))
+    free = graspkit.plan_grasps(pts, method="clutter", gripper="vacuum", planners=("cna",), rng=0)
+    on_a = np.linalg.norm(free.positions[:, :2] - [-0.12, 0.0], axis=1) < 0.06
+    assert on_a.any()
+    # a bar 7 cm above the lower box, across it: the cup's shaft would sweep through it
+    bar = np.c_[np.linspace(-0.2, -0.04, 80), np.zeros(80), np.full(80, 0.13)]
+    bar = np.concatenate([bar + [0.0, dy, 0.0] for dy in np.linspace(-0.03, 0.03, 13)])
+    blocked = graspkit.plan_grasps(np.concatenate([pts, bar]), method="clutter", gripper="vacuum",
+                                   planners=("cna",), rng=0)
+    low = blocked.positions[:, 2] < 0.1  # not the grasps on the bar itself
+    assert not (np.linalg.norm(blocked.positions[low, :2] - [-0.12, 0.0], axis=1) < 0.02).any()
+    assert blocked.info["dropped"].get("cup", 0) + blocked.info["dropped"].get("body", 0) > 0
+    # the same bar given as a known obstacle instead of in the frame
+    known = graspkit.plan_grasps(pts, method="clutter", gripper="vacuum", planners=("cna",), rng=0, obstacles=bar)
+    assert not (np.linalg.norm(known.positions[:, :2] - [-0.12, 0.0], axis=1) < 0.02).any()
 
 
 def test_failed_spot_rules_out_its_gripper_on_that_surface() -> None:
     pts, _ = _synthetic_tote(np.random.default_rng(8))
-    first = graspkit.plan_grasps(pts, method="clutter", grippers=("vacuum", "pincher"), rng=0)
+    first = graspkit.plan_grasps(pts, method="clutter", grippers=("vacuum", "wide"), planners=("cna", "topdown"), rng=0)
     spot = first.positions[0]
     assert first.meta["gripper"][0] == "vacuum"
-    again = graspkit.plan_grasps(pts, method="clutter", grippers=("vacuum", "pincher"), rng=0,
-                                 avoid=((tuple(spot), "vacuum"),))
+    again = graspkit.plan_grasps(pts, method="clutter", grippers=("vacuum", "wide"), planners=("cna", "topdown"),
+                                 rng=0, avoid=((tuple(spot), "vacuum"),))
     surf = first.meta["surface"][0]
     on = again.meta["surface"] == surf
-    assert on.any() and set(again.meta["gripper"][on]) == {"pincher"}
+    assert on.any() and set(again.meta["gripper"][on]) == {"wide"}
     assert again.meta["deferred"][on].all() and not again.meta["deferred"][~on].any()
     # the other surface comes first now
     assert again.meta["surface"][0] != surf

@@ -21,4 +21,4 @@ def test_from_kwargs_and_validation_name_the_bad_value():
         ClutterParams(planners=("nope",))
     with pytest.raises(InvalidParameterError, match="tote_size"):
         ClutterParams(tote_size=(0.5, 0.0, 0.2))
-    assert set(CLUTTER_PLANNERS) == {"cna", "haf", "agile"}
+    assert set(CLUTTER_PLANNERS) == {"cna", "topdown", "haf", "agile"}
