@@ -6,6 +6,7 @@ import json
 
 import pytest
 
+from graspkit.errors import InvalidParameterError
 from graspkit.evaluate import ImprecisionParams
 from graspkit.strategy import Picker
 from graspkit.experiments.clear_tote import clear_tote, clutter_markdown
@@ -18,11 +19,11 @@ def test_clear_tote_protocol_is_consistent() -> None:
     assert 1 <= res.attempts <= 2 * 3 + 2
     assert len(res.cleared) == 1 and 0 <= res.cleared[0] <= 3
     assert sum(r.success for r in res.records) == res.cleared[0]
-    assert res.round_end[0] in ("empty", "no grasp", "two failures", "attempt limit")
+    assert res.round_end[0] in ("empty", "no grasp", "3 failures", "attempt limit")
     if res.round_end[0] == "empty":
         assert res.cleared[0] == 3
-    if res.round_end[0] == "two failures":
-        assert not res.records[-1].success and not res.records[-2].success
+    if res.round_end[0] == "3 failures":
+        assert not any(r.success for r in res.records[-3:])
     # a success is never followed by the same item again
     done = [r.item for r in res.records if r.success]
     assert len(done) == len(set(done))
@@ -54,3 +55,28 @@ def test_missing_model_is_reported_as_skipped() -> None:
     res = clear_tote(CloudPolicy("no_such_planner", "pincher"), 3, rounds=1, rng=0)
     assert res.skipped and res.attempts == 0
     assert "skipped" in clutter_markdown([res])
+
+
+def test_seeded_two_tote_clutter_run_with_a_range_of_items() -> None:
+    from graspkit.experiments.clear_tote import dense_clutter
+
+    pol = CloudPolicy("clutter", ("vacuum", "wide"), {"planners": ("cna", "topdown")})
+    assert pol.name == "clutter[cna+topdown]:vacuum+wide"
+    res = clear_tote(pol, (3, 4), rounds=2, rng=1, max_failures=2)
+    assert len(res.items) == 2 and all(3 <= n <= 4 for n in res.items)
+    assert 0 <= sum(res.cleared) <= sum(res.items) and sum(r.success for r in res.records) == sum(res.cleared)
+    assert res.percent_cleared == pytest.approx(100.0 * sum(res.cleared) / sum(res.items))
+    assert set(res.round_end) <= {"empty", "no grasp", "2 failures", "attempt limit"}
+    assert sum(res.reason_counts().values()) == res.attempts - sum(res.cleared)
+    assert set(res.gripper_counts()) <= {"vacuum", "wide"}
+    assert all(r.planner_s > 0 for r in res.records)
+    assert "3-4" in res.to_markdown()
+    # every policy sees the same totes: the item counts come from the scene stream
+    other = clear_tote(CloudPolicy("clutter", ("vacuum",), {"planners": ("topdown",)}), (3, 4), rounds=2, rng=1,
+                       max_failures=2)
+    assert other.items == res.items
+    with pytest.raises(InvalidParameterError, match="n_items"):
+        clear_tote(pol, (4, 3), rounds=1)
+    with pytest.raises(InvalidParameterError, match="max_failures"):
+        clear_tote(pol, 3, rounds=1, max_failures=0)
+    assert callable(dense_clutter)

@@ -65,3 +65,13 @@ def test_the_learned_selector_policy_or_why_it_is_skipped(monkeypatch):
     assert not isinstance(skipped, PickerPolicy)
     with pytest.raises(ModelFileError, match="no trained selector.*selector.npz not found"):
         skipped.plan(None, None, np.random.default_rng(0))
+
+
+def test_clutter_policies_are_the_dense_clutter_comparison():
+    from graspkit.experiments.policies import clutter_policies
+
+    names = [policy_name(p) for p in clutter_policies()]
+    assert names == ["clutter:vacuum", "clutter:wide", "clutter:vacuum+wide", "clutter:default", "haf:wide",
+                     "agile:pincher"]
+    assert "agile:pincher" not in [policy_name(p) for p in clutter_policies(include_agile=False)]
+    assert clutter_policies()[3].gripper is None  # the planner's default pair
