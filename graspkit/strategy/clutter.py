@@ -53,14 +53,14 @@ from scipy.spatial import cKDTree
 
 from ..cloud.filters import voxel_grid
 from ..cloud.segment import euclidean_clusters
-from ..cloud.types import Cloud, PointsLike, as_cloud
+from ..cloud.types import Cloud, PointsLike, as_cloud, as_points
 from ..collision import ObstacleIndex
 from ..errors import GraspkitError, InvalidParameterError, ModelFileError, UnknownMethodError
 from ..grasp import Grasps
 from ..grippers import GripperSpec, get_gripper
 from ..haf.params import grid_for_area
 from ..workspace import Tote
-from .._validate import as_rng, check_up
+from .._validate import as_rng, check_up, support_reason
 from .clutter_params import CLUTTER_PLANNERS, ClutterParams
 from .clutter_rank import judge_block
 from .clutter_segment import Surface, extract_surfaces, remove_background
@@ -74,6 +74,9 @@ log = logging.getLogger(__name__)
 
 #: Fingertips stay this high above the floor after the pinch (m): the swept-volume margin (5 mm) plus 3 mm.
 _TIP_CLEARANCE = 0.008
+
+#: Fewest distinct points (0.1 mm grid) and smallest extent (m) of a scene clutter mode plans on.
+MIN_POINTS, MIN_EXTENT = 10, 0.001
 
 
 @dataclass
@@ -262,6 +265,15 @@ def run_clutter(
     c = as_cloud(cloud)
     timings: dict[str, float] = {}
     skipped: dict[str, str] = {}
+    # minimum support: MIN_POINTS distinct points (0.1 mm grid), MIN_EXTENT across; none finite raises
+    few = support_reason(as_points(c, warn_units=False), min_points=MIN_POINTS, min_extent=MIN_EXTENT,
+                         planner="clutter mode")
+    if few is not None:
+        names = sorted({g.name for g in _grippers(params, spec)})
+        g = Grasps.empty(few, method="clutter", gripper=names[0] if len(names) == 1 else "mixed", n_points=len(c))
+        return ClutterResult(grasps=g, surfaces=[], foreground=np.zeros(len(c), bool),
+                             support=Support(np.zeros(len(c), bool), upv.copy(), 0.0, None, "none"), timings=timings,
+                             skipped=skipped)
     t0 = time.perf_counter()
     support = find_support(c, up=upv, params=params, workspace=workspace, rng=gen)
     fg = support.foreground
@@ -428,7 +440,16 @@ def plan_clutter(
         Best first; ``meta`` tags every grasp with ``source``, ``planner``, ``gripper``,
         ``surface``, ``height``, ``planner_score``, ``p_success``...; ``info`` holds ``timings``,
         ``skipped`` planners, ``dropped`` grasps per reason, the ``support`` source and the surface
-        count.  Empty with a reason when nothing was found.
+        count.  Empty with a reason when nothing was found, and for a scene below the minimum support:
+        fewer than :data:`MIN_POINTS` = 10 distinct points on a 0.1 mm grid (repeated rows
+        count once), or less than :data:`MIN_EXTENT` = 1 mm across.
+
+    Raises
+    ------
+    InvalidParameterError
+        An unknown parameter or a value out of range.
+    InvalidCloudError, EmptyCloudError
+        Points that are not an ``(N, 3)`` array, or none finite.
 
     References
     ----------
