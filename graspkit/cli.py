@@ -123,6 +123,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print(header)
     print("-" * len(header))
     for name, gripper, grasps, dt in runs:
+        gripper = gripper if isinstance(gripper, str) else "+".join(gripper)  # clutter mode's default pair
         if grasps is None:
             print(f"{name:<9} {gripper:<8} {'-':>6} {'-':>8}  unavailable: {dt}")
         elif len(grasps):
