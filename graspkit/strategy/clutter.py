@@ -200,7 +200,9 @@ class _Judge:
     """Judges candidate blocks against one frame and collects them."""
 
     def __init__(self, c: Cloud, fg: np.ndarray, support: Support, index: ObstacleIndex, up: np.ndarray,
-                 params: ClutterParams, rng: np.random.Generator) -> None:
+                 params: ClutterParams, rng: np.random.Generator, *, mass: float | None = None,
+                 soft: bool = False) -> None:
+        self.mass, self.soft = mass, bool(soft)
         self.fg_pts = c.points[fg]
         self.fg_tree = cKDTree(self.fg_pts) if len(self.fg_pts) else None
         self.support, self.index, self.up, self.params, self.rng = support, index, up, params, rng
@@ -233,7 +235,8 @@ class _Judge:
             item = self.fg_pts[rows]
         before = np.arange(len(grasps))
         judged, dropped = judge_block(grasps.with_meta(_row=before), g, item, self.index, self.support.walls,
-                                      up=self.up, params=self.params, rng=self.rng, floor_height=self.floor)
+                                      up=self.up, params=self.params, rng=self.rng, floor_height=self.floor,
+                                      mass=self.mass, soft=self.soft)
         for k, v in dropped.items():
             self.dropped[k] = self.dropped.get(k, 0) + v
         if len(judged):
@@ -252,6 +255,8 @@ def run_clutter(
     params: ClutterParams | None = None,
     obstacles: Any = None,
     workspace: Tote | None = None,
+    mass: float | None = None,
+    soft: bool = False,
     **kwargs: Any,
 ) -> ClutterResult:
     """Clutter mode with its surfaces, support, timings and skipped planners (see :func:`plan_clutter`)."""
@@ -279,7 +284,7 @@ def run_clutter(
     fg = support.foreground
     index = _frame_index(c, obstacles, params)
     timings["background"] = time.perf_counter() - t0
-    judge = _Judge(c, fg, support, index, upv, params, gen)
+    judge = _Judge(c, fg, support, index, upv, params, gen, mass=mass, soft=soft)
     surfaces: list[Surface] = []
     specs = _grippers(params, spec)
     avoid_pos = np.array([a[0] for a in params.avoid]).reshape(-1, 3)
@@ -411,6 +416,8 @@ def plan_clutter(
     params: ClutterParams | None = None,
     obstacles: Any = None,
     workspace: Tote | None = None,
+    mass: float | None = None,
+    soft: bool = False,
     **kwargs: Any,
 ) -> Grasps:
     """Ranked grasps over all items of a whole tote frame, without segmentation.
@@ -433,6 +440,10 @@ def plan_clutter(
         Known obstacle points besides the frame's own (cloud frame, m).
     workspace : graspkit.workspace.Tote, optional
         The container in the cloud frame; default: found from the frame (``background="auto"``).
+    mass : float, optional
+        Item mass (kg) for every suction grasp's wrench; default estimated per surface.
+    soft : bool
+        Score two-finger grasps with the soft-pinch model (every item is taken as soft).
 
     Returns
     -------
@@ -456,4 +467,4 @@ def plan_clutter(
     Thesis section 6.2 (future work: picking from dense clutter without segmentation).
     """
     return run_clutter(cloud, gripper=gripper, up=up, rng=rng, params=params, obstacles=obstacles,
-                       workspace=workspace, **kwargs).grasps
+                       workspace=workspace, mass=mass, soft=soft, **kwargs).grasps

@@ -37,7 +37,8 @@ __all__ = ["judge_block", "REASON_NAMES"]
 
 def judge_block(grasps: Grasps, gripper: GripperSpec, item_points: np.ndarray, index: ObstacleIndex,
                 walls: Walls | None, *, up: np.ndarray, params: ClutterParams, rng: np.random.Generator,
-                floor_height: float | None = None) -> tuple[Grasps, dict[str, int]]:
+                floor_height: float | None = None, mass: float | None = None,
+                soft: bool = False) -> tuple[Grasps, dict[str, int]]:
     """Drop the colliding grasps of one block and write ``meta["p_success"]`` on the rest.
 
     Parameters
@@ -56,6 +57,10 @@ def judge_block(grasps: Grasps, gripper: GripperSpec, item_points: np.ndarray, i
     rng : Generator
     floor_height : float, optional
         Height of the floor along ``up`` (m), for the mass estimate.
+    mass : float, optional
+        Item mass (kg) for suction; default estimated from ``item_points``.
+    soft : bool
+        Two fingers: the soft-pinch model instead of the rigid one.
 
     Returns
     -------
@@ -74,5 +79,6 @@ def judge_block(grasps: Grasps, gripper: GripperSpec, item_points: np.ndarray, i
         return kept.with_meta(p_success=np.zeros(0)), dropped
     res = p_success(kept.poses, item_points, gripper, obstacles=None if gripper.is_suction else index,
                     walls=None if gripper.is_suction else walls, imprecision=params.imprecision,
-                    samples=params.samples, rng=rng, up=up, floor_height=floor_height, sweep=sweep)
+                    samples=params.samples, rng=rng, up=up, floor_height=floor_height, sweep=sweep, mass=mass,
+                    soft=soft and not gripper.is_suction)
     return kept.with_meta(p_success=res["p_success"]), dropped
