@@ -227,8 +227,10 @@ class DetectParams:
     workspace : ((3,), (3,)) float or None
         Keep hands whose centre lies in this box (lower, upper corners, m).
     max_approach_angle_deg : float or None
-        Keep hands whose approach is within this angle of ``-up`` (degrees; 90 drops every
-        approach from below the horizontal, e.g. from under the table).
+        Keep hands whose approach is within this angle of ``-up`` (degrees).  Default 90: no
+        approach from below the horizontal, which would come through the support (the table or the
+        tote floor) the item rests on.  ``None`` keeps every direction (agile_grasp's behaviour; use
+        it for a cloud without a support, or pass the true ``up`` of a camera-framed cloud).
     max_grasps : int
         At most this many grasps are returned.
     """
@@ -241,7 +243,7 @@ class DetectParams:
     min_score: float = 0.0
     antipodal_filter: str = "half"
     workspace: Any = None
-    max_approach_angle_deg: float | None = None
+    max_approach_angle_deg: float | None = 90.0
     max_grasps: int = 200
 
     def __post_init__(self) -> None:
