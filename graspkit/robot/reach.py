@@ -234,6 +234,32 @@ def _solve_one(a: BaxterArm, T: np.ndarray, seeds: Any, p: ReachParams) -> tuple
     return 1, None, detail
 
 
+def grasps_in_base(grasps: Grasps, cloud2base: Any = None) -> np.ndarray:
+    """The tool poses of ``grasps`` in the robot's base frame, ``cloud2base @ tool2cloud``.
+
+    Parameters
+    ----------
+    grasps : Grasps
+    cloud2base : (4, 4) float, optional
+        Pose of the cloud frame in the base frame; identity by default.
+
+    Returns
+    -------
+    (M, 4, 4) float
+
+    Raises
+    ------
+    InvalidParameterError
+        If ``grasps`` is not a :class:`~graspkit.grasp.Grasps` or ``cloud2base`` is not one pose.
+    """
+    if not isinstance(grasps, Grasps):
+        raise InvalidParameterError(f"grasps must be a graspkit Grasps, got {type(grasps).__name__}")
+    c2b = np.eye(4) if cloud2base is None else check_pose(cloud2base, name="cloud2base")
+    if c2b.shape != (4, 4):
+        raise InvalidParameterError(f"cloud2base must be one (4, 4) pose, got shape {c2b.shape}")
+    return c2b @ grasps.poses if len(grasps) else np.zeros((0, 4, 4))
+
+
 def filter_reachable(
     grasps: Grasps,
     arm: str = "left",
@@ -299,18 +325,13 @@ def filter_reachable(
             raise InvalidParameterError(f"other_arm_q is Baxter's only, got it for robot {robot!r}")
         return filter_reachable_ur(grasps, check_robot(robot), cloud2base=cloud2base, mount=mount,
                                    params=params, rng=rng)
-    if not isinstance(grasps, Grasps):
-        raise InvalidParameterError(f"grasps must be a graspkit Grasps, got {type(grasps).__name__}")
+    T = grasps_in_base(grasps, cloud2base)
     arm = check_arm(arm)
     m = default_mount(arm, mount)
     a = load_arm(arm, m, other_arm_q=other_arm_q)
     p = params or ReachParams()
     gen = as_rng(rng)
     n = len(grasps)
-    c2b = np.eye(4) if cloud2base is None else check_pose(cloud2base, name="cloud2base")
-    if c2b.shape != (4, 4):
-        raise InvalidParameterError(f"cloud2base must be one (4, 4) pose, got shape {c2b.shape}")
-    T = c2b @ grasps.poses if n else np.zeros((0, 4, 4))
 
     reason = np.full(n, "", dtype=object)
     detail = np.full(n, "", dtype=object)

@@ -29,7 +29,7 @@ import numpy as np
 from ..errors import InvalidParameterError
 from ..grasp import Grasps
 from ..transforms import check_pose
-from .reach import REJECT_REASONS, ReachParams, _solve_one
+from .reach import REJECT_REASONS, ReachParams, _solve_one, grasps_in_base
 from .ur import URArm, URMount, load_ur, ur_seeds
 
 __all__ = ["UR_WORKSPACE_BOX", "default_ur_params", "ur_workspace_mask", "ur_comfort", "filter_reachable_ur"]
@@ -129,16 +129,11 @@ def filter_reachable_ur(
     """
     from .._validate import as_rng
 
-    if not isinstance(grasps, Grasps):
-        raise InvalidParameterError(f"grasps must be a graspkit Grasps, got {type(grasps).__name__}")
+    T = grasps_in_base(grasps, cloud2base)
     a = load_ur(robot, mount)
     p = params or default_ur_params()
     gen = as_rng(rng)
     n = len(grasps)
-    c2b = np.eye(4) if cloud2base is None else check_pose(cloud2base, name="cloud2base")
-    if c2b.shape != (4, 4):
-        raise InvalidParameterError(f"cloud2base must be one (4, 4) pose, got shape {c2b.shape}")
-    T = c2b @ grasps.poses if n else np.zeros((0, 4, 4))
 
     reason = np.full(n, "", dtype=object)
     detail = np.full(n, "", dtype=object)
