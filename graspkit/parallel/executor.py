@@ -4,8 +4,8 @@
 
 * ``workers=1`` (default): a plain loop in this process.
 * ``workers=N``: ``N`` local processes (``concurrent.futures`` with the ``forkserver`` start method,
-  or ``spawn`` where there is none: tasks must be picklable, as on every platform).  ``shared`` is pickled once and unpickled once
-  per worker by the pool's initializer.  A killed worker breaks the pool; the tasks that had not
+  or ``spawn`` where there is none: tasks must be picklable, as on every platform).  ``shared`` goes to
+  each worker once, as the pool initializer's argument.  A killed worker breaks the pool; the tasks that had not
   finished are resubmitted to a new pool.
 * ``scheduler="tcp://host:8786"``, ``"local"`` (a :class:`~dask.distributed.LocalCluster` of
   ``workers`` processes) or a :class:`dask.distributed.Client`: a Dask cluster.  ``shared`` is one
@@ -72,9 +72,9 @@ def check_workers(workers: Any) -> int:
     return _positive_int("workers", workers)
 
 
-def _init_worker(token: str, blob: bytes) -> None:
+def _init_worker(token: str, shared: Any) -> None:
     _SHARED.clear()
-    _SHARED[token] = pickle.loads(blob)
+    _SHARED[token] = shared
 
 
 def _call_pooled(fn: Callable[[Any, Any], Any], token: str, task: Any) -> Any:
@@ -108,7 +108,8 @@ def _mp_context(fn: Callable) -> multiprocessing.context.BaseContext:
 def _processes(fn: Callable, shared: Any, tasks: Sequence, todo: list[int], finish: Callable, *, workers: int,
                retries: int) -> None:
     try:
-        blob = pickle.dumps(shared, protocol=pickle.HIGHEST_PROTOCOL)
+        # fail early, with a message, rather than in a worker (the pool pickles them itself)
+        pickle.dumps(shared, protocol=pickle.HIGHEST_PROTOCOL)
         pickle.dumps(fn, protocol=pickle.HIGHEST_PROTOCOL)
     except (pickle.PicklingError, AttributeError, TypeError) as exc:
         raise InvalidParameterError(
@@ -120,7 +121,7 @@ def _processes(fn: Callable, shared: Any, tasks: Sequence, todo: list[int], fini
     fruitless = 0  # pool breaks in a row with no task finished
     while pending:
         pool = ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=ctx,
-                                   initializer=_init_worker, initargs=(token, blob))
+                                   initializer=_init_worker, initargs=(token, shared))
         futures = {pool.submit(_call_pooled, fn, token, tasks[i]): i for i in pending}
         finished: set[int] = set()
         broken = False
