@@ -35,6 +35,16 @@ def _plt() -> Any:
     return plt
 
 
+def save_figure(fig: Any, path: str | Path) -> Path:
+    """Write ``fig`` to ``path`` (folders created, 110 dpi), close it, return the path."""
+    plt = _plt()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def plot_reach_map(results: Sequence[StudyResult], path: str | Path) -> Path:
     """Figure 5.1 in spirit: per tote cell, the fraction of rolls Baxter can reach.
 
@@ -77,11 +87,7 @@ def plot_reach_map(results: Sequence[StudyResult], path: str | Path) -> Path:
     cb = fig.colorbar(im, ax=axes, shrink=0.6, location="right")
     cb.set_label("fraction of rolls reachable (top-down grasps)", fontsize=8)
     fig.suptitle("Reachability of top-down grasps over the ARC'17 tote (robot below each panel)", fontsize=10)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def plot_reach_by_roll(results: Sequence[StudyResult], path: str | Path) -> Path:
@@ -100,11 +106,7 @@ def plot_reach_by_roll(results: Sequence[StudyResult], path: str | Path) -> Path
         ax.set_ylim(-3, 103)
         ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=7, loc="lower left")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def _robot_hulls(arm: str, q: np.ndarray, skip_prefixes: tuple[str, ...]) -> list[np.ndarray]:

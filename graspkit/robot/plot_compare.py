@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .plot import _plt
+from .plot import _plt, save_figure
 from .study import StudyResult
 
 __all__ = ["COMPARE_CONDITION", "compare_panels", "plot_compare_map", "plot_compare_by_roll", "plot_ur_cell"]
@@ -68,11 +68,7 @@ def plot_compare_map(results: Sequence[StudyResult], path: str | Path) -> Path:
     cb = fig.colorbar(im, ax=axes, shrink=0.8, location="right")
     cb.set_label("fraction of rolls reachable", fontsize=8)
     fig.suptitle("Top-down grasps over the ARC'17 tote at every roll: Baxter against the free-wrist UR5", fontsize=10)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def plot_compare_by_roll(results: Sequence[StudyResult], path: str | Path) -> Path:
@@ -101,11 +97,7 @@ def plot_compare_by_roll(results: Sequence[StudyResult], path: str | Path) -> Pa
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     ax.set_title("Same top-down tote grasps, every roll", fontsize=9)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def plot_ur_cell(path: str | Path, robot: str = "ur5", targets_local: np.ndarray | None = None) -> Path:
