@@ -114,7 +114,10 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             items = (quick or names)[:3]
             n_attempts = min(attempts, 2)
         journal = Path(out) / f"trials_{_slug(planner)}_{_slug(gripper)}.jsonl"
-        res = isolated_trials(planner, items, gripper, n_attempts, rng=args.seed, robot=True if args.robot else None,
+        run: Any = planner
+        if planner.lower() == "picker":  # the Picker chooses the gripper itself; judged with the one it chose
+            from ..strategy.picker import picker_unnamed as run
+        res = isolated_trials(run, items, gripper, n_attempts, rng=args.seed, robot=True if args.robot else None,
                               noise=noise, planner_params=params, **_obstacle_kw(args),
                               progress=None if not args.no_progress else False, workers=args.workers,
                               scheduler=args.scheduler, journal=journal, resume=args.resume)
@@ -135,7 +138,8 @@ def register(subparsers: Any) -> None:
                                           "grasp and lift with robot imprecision; per-item success and failure "
                                           "reasons as markdown, JSON and figures.")
     p.add_argument("--planner", default=None,
-                   help="planner name(s), comma separated (cna, haf, agile, centroid); default cna, or with "
+                   help="planner name(s), comma separated (cna, haf, agile, centroid, or picker: Picker().plan with no item "
+                        "name, which chooses the gripper); default cna, or with "
                         "--calibration every planner")
     p.add_argument("--gripper", default=None, help="gripper name(s), comma separated, paired with --planner "
                                                    "(default vacuum)")

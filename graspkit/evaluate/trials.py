@@ -154,6 +154,8 @@ class AttemptRecord:
         ``meta["p_success"]``), NaN when the planner gives none or no grasp was executed.
     n_obstacles : int
         Obstacle points handed to the planner (0 with ``obstacles=False``).
+    gripper : str
+        The gripper the grasp was judged with when the planner chose it (the Picker), else "".
     """
 
     item: str
@@ -173,10 +175,13 @@ class AttemptRecord:
     metrics: dict[str, float | None] = field(default_factory=dict)
     p_success: float = NO_PREDICTION
     n_obstacles: int = 0
+    gripper: str = ""
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready fields (a NaN ``p_success`` becomes None)."""
+        """JSON-ready fields (a NaN ``p_success`` becomes None; ``gripper`` only when set)."""
         d = asdict(self)
+        if not d["gripper"]:
+            del d["gripper"]
         d["p_success"] = None if not np.isfinite(self.p_success) else float(self.p_success)
         return d
 
@@ -188,7 +193,8 @@ class AttemptRecord:
         return cls(**d)
 
 
-_STRATEGY_NAMES = {"cna": "CNA", "haf": "HAF", "agile": "AGILE", "centroid": "Centroid"}
+_STRATEGY_NAMES = {"cna": "CNA", "haf": "HAF", "agile": "AGILE", "centroid": "Centroid",
+                   "picker_unnamed": "Picker (no item name)"}
 
 
 def strategy_label(planner: str, gripper: str) -> str:
@@ -525,6 +531,9 @@ def run_attempt(
     t_plan = time.perf_counter() - t1
     if not len(grasps):
         return fail(R.T_NOT_FOUND, str(grasps.reason or "empty"), planner_s=t_plan, n_obstacles=n_obs)
+    chosen = ""
+    if grasps.gripper and grasps.gripper != spec.name:  # a planner that chooses its gripper (the Picker)
+        spec, chosen = get_gripper(grasps.gripper), grasps.gripper
     t_robot = 0.0
     if robot_filter is not None:
         t2 = time.perf_counter()
@@ -551,7 +560,7 @@ def run_attempt(
     common = dict(item=item, attempt=attempt, nominal_success=nominal.success, n_points=n_points,
                   n_grasps=len(grasps), planner_s=t_plan, robot_s=t_robot, sim_s=t_sim,
                   pose=np.round(best, 6).tolist(), executed_pose=np.round(executed, 6).tolist(),
-                  metrics=_clean(done.metrics), p_success=p_pred, n_obstacles=n_obs)
+                  metrics=_clean(done.metrics), p_success=p_pred, n_obstacles=n_obs, gripper=chosen)
     if done.success:
         return AttemptRecord(success=True, reason="", detail=done.detail, code=R.OK, **common)
     if nominal.success:  # only the perturbation made it fail

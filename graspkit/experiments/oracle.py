@@ -134,7 +134,9 @@ def achievable_share(per_item: Mapping[str, float], oracle: Mapping[str, Mapping
     oracle : dict
         ``{item: {gripper: oracle_item(...) result}}``.
     gripper : str
-        The strategy's gripper (``"vacuum"``, ``"pincher"``).
+        The strategy's gripper (``"vacuum"``, ``"pincher"``), or ``"best"`` for a strategy that
+        chooses its gripper per item (the Picker): an item counts when some gripper lifts it, and
+        its oracle success is the better gripper's.
 
     Returns
     -------
@@ -143,8 +145,15 @@ def achievable_share(per_item: Mapping[str, float], oracle: Mapping[str, Mapping
         items counted), ``left_out`` (items without an oracle verdict or not liftable), ``success``
         (% mean over the counted items) and ``oracle`` (% mean oracle success over them).
     """
-    ok = [n for n in per_item if oracle.get(n, {}).get(gripper, {}).get("liftable")]
-    o = [100.0 * oracle[n][gripper]["placements_ok"] / max(int(oracle[n][gripper]["placements"]), 1) for n in ok]
+    def ceiling(entry: Mapping[str, Any]) -> float:
+        return 100.0 * entry["placements_ok"] / max(int(entry["placements"]), 1) if entry.get("liftable") else 0.0
+
+    if gripper == "best":
+        best = {n: max((ceiling(e) for e in oracle.get(n, {}).values()), default=0.0) for n in per_item}
+    else:
+        best = {n: ceiling(oracle.get(n, {}).get(gripper, {})) for n in per_item}
+    ok = [n for n in per_item if best[n] > 0]
+    o = [best[n] for n in ok]
     s = [float(per_item[n]) for n in ok]
     mean_o = float(np.mean(o)) if o else float("nan")
     mean_s = float(np.mean(s)) if s else float("nan")

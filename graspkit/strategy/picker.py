@@ -22,7 +22,7 @@ from .._validate import as_rng
 from ..planners import plan_grasps
 from .table import DEFAULT_STRATEGIES, Strategy, StrategyTable
 
-__all__ = ["Picker", "PickPlan", "TraceEntry", "Selector", "ARM_FOR_GRIPPER"]
+__all__ = ["Picker", "PickPlan", "TraceEntry", "Selector", "ARM_FOR_GRIPPER", "picker_unnamed"]
 
 #: The thesis's arms: the Pincher on the left, the vacuum on the right (section 3.2).
 ARM_FOR_GRIPPER = {"pincher": "left", "vacuum": "right"}
@@ -261,3 +261,15 @@ def _deformable(item: str) -> bool:
 def _most_common(values: np.ndarray) -> str:
     vals, counts = np.unique(np.asarray(values).astype(str), return_counts=True)
     return str(vals[np.argmax(counts)])
+
+
+def picker_unnamed(points: PointsLike, *, gripper: Any = None, up: Sequence[float] = (0.0, 0.0, 1.0),
+                   rng: None | int | np.random.Generator = None, obstacles: Any = None, **picker_kw: Any) -> Grasps:
+    """The Picker on an item it is not told the name of, as a planner function.
+
+    ``Picker(up=up, rng=rng, **picker_kw).plan(points, obstacles=obstacles).grasps``, with the
+    signature the simulated trials call planners with
+    (:func:`graspkit.evaluate.isolated_trials`).  ``gripper`` is ignored: the Picker chooses it,
+    and the returned grasps name it (``grasps.gripper``), which is the gripper they are judged with.
+    """
+    return Picker(up=up, rng=rng, **picker_kw).plan(points, obstacles=obstacles).grasps

@@ -121,3 +121,19 @@ def test_item_selection():
     with pytest.raises(UnknownMethodError):
         isolated_trials("no_such_planner", ["crayons"], "vacuum", attempts=1)
     assert strategy_label("haf", "pincher") == "HAF with Pincher"
+
+
+def test_a_planner_that_chooses_its_gripper_is_judged_with_it():
+    from graspkit.evaluate import isolated_trials
+    calls = []
+
+    def always_pincher(cloud, *, gripper, up, rng, obstacles=None):
+        from graspkit import plan_grasps
+
+        calls.append(gripper.name)
+        return plan_grasps(cloud, method="cna", gripper="pincher", rng=rng)
+
+    res = isolated_trials(always_pincher, ["white_facecloth"], "vacuum", 1, rng=0, obstacles=False, progress=False)
+    rec = res.records[0]
+    assert calls == ["vacuum"]
+    assert rec.gripper == "pincher" and rec.to_dict()["gripper"] == "pincher"

@@ -35,3 +35,22 @@ def test_share_of_the_achievable_by_hand():
     assert math.isclose(s["share"], 78.0)
     none = achievable_share(per_item, oracle, "pincher")
     assert none["items"] == 0 and math.isnan(none["share"])
+
+
+def test_share_of_the_achievable_against_the_better_gripper():
+    import math
+
+    from graspkit.experiments.oracle import achievable_share
+
+    oracle = {"a": {"vacuum": {"liftable": True, "placements": 6, "placements_ok": 3},
+                    "pincher": {"liftable": True, "placements": 6, "placements_ok": 6}},
+              "b": {"vacuum": {"liftable": False, "placements": 6, "placements_ok": 0},
+                    "pincher": {"liftable": True, "placements": 6, "placements_ok": 3}},
+              "c": {"vacuum": {"liftable": False, "placements": 6, "placements_ok": 0},
+                    "pincher": {"liftable": False, "placements": 6, "placements_ok": 0}}}
+    per_item = {"a": 90.0, "b": 30.0, "c": 100.0}
+    s = achievable_share(per_item, oracle, "best")
+    # a's ceiling is the Pincher's 100 %, b's the Pincher's 50 %, c counts nowhere
+    assert s["items"] == 2 and s["left_out"] == 1
+    assert math.isclose(s["oracle"], 75.0) and math.isclose(s["share"], 100.0 * 60.0 / 75.0)
+    assert achievable_share(per_item, oracle, "vacuum")["items"] == 1
