@@ -128,3 +128,24 @@ def test_picker_prefers_the_pincher_on_a_porous_soft_looking_segment():
     plan = Picker(rng=0).plan(bag)
     assert plan.ok and plan.strategy.gripper == "pincher" and plan.softness == pytest.approx(score)
     assert plan.fallback and plan.fallback[0].gripper == "vacuum"
+
+
+def test_picker_sends_a_rigid_hand_weight_to_the_vacuum_although_the_soft_pinch_claims_more():
+    from graspkit.evaluate.trials import frame_obstacles
+    from graspkit.scene import make_scene, render, segment
+    from graspkit.strategy.picker import SOFT_PRIOR, Picker
+
+    scene = make_scene(["hand_weight"], rng=1)
+    frame = render(scene, rng=2)
+    seg = segment(frame, scene.items[0].label, rng=3)
+    obs = frame_obstacles(frame, seg)
+    pinch = graspkit.plan_grasps(seg, "cna", "pincher", rng=0, obstacles=obs)
+    suction = graspkit.plan_grasps(seg, "cna", "vacuum", rng=0, obstacles=obs)
+    assert len(pinch) and len(suction)
+    # the soft pinch finds a spot to sink into more surely than the cup finds a seal (the weight is
+    # rigid: the fingers would land on it) ...
+    assert pinch.meta["p_success"][0] > suction.meta["p_success"][0] + 0.05
+    plan = Picker(rng=0).plan(seg, obstacles=obs)
+    # ... but a segment that does not look soft is soft only with the catalog's prior chance
+    assert plan.softness < SOFT_PRIOR and plan.strategy.gripper == "vacuum"
+    assert plan.fallback and plan.fallback[0].gripper == "pincher"

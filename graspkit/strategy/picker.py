@@ -22,7 +22,12 @@ from .._validate import as_rng
 from ..planners import plan_grasps
 from .table import DEFAULT_STRATEGIES, Strategy, StrategyTable
 
-__all__ = ["Picker", "PickPlan", "TraceEntry", "Selector", "ARM_FOR_GRIPPER", "picker_unnamed"]
+__all__ = ["Picker", "PickPlan", "TraceEntry", "Selector", "ARM_FOR_GRIPPER", "SOFT_PRIOR", "picker_unnamed"]
+
+#: The chance that an unnamed item is soft before its geometry is seen: 10 of the 40 items of the
+#: ARC'17 catalog are deformable (``graspkit/data/items_arc2017.json``, ``deformable``).  The
+#: Picker uses ``max(softness, SOFT_PRIOR)`` to weigh the vacuum against the soft pinch.
+SOFT_PRIOR = 0.25
 
 #: The thesis's arms: the Pincher on the left, the vacuum on the right (section 3.2).
 ARM_FOR_GRIPPER = {"pincher": "left", "vacuum": "right"}
@@ -153,12 +158,17 @@ class Picker:
 
         With no item name and no selector, the two first-priority strategies (CNA with the
         vacuum, CNA with the Pincher) are both planned, and the one whose best grasp has the
-        higher chance of success goes first.  The suction model sees the seal only in geometry
-        (a porous or film-wrapped item seals on the screen and leaks in reality), so the
-        vacuum's chance is multiplied by ``1 - softness``, where ``softness`` in [0, 1] says how
-        soft or porous the segment looks (:func:`graspkit.strategy.features.softness`: local
-        roughness, the residual of the best plane, and the share of holes inside the
-        footprint's hull).  The other strategies follow in the thesis's order.  A named item
+        higher chance of success goes first.  Each gripper's chance assumes something about
+        the material that geometry cannot see: the suction model assumes the surface seals (a
+        porous or film-wrapped item seals on the screen and leaks in reality), the soft pinch
+        assumes the fingertips sink into soft material (on a rigid item wider than the opening
+        they land on it).  So both are weighted by the chance that the item is soft,
+        ``s = max(softness, SOFT_PRIOR)``: the vacuum's by ``1 - s``, the Pincher's by ``s``.
+        ``softness`` in [0, 1] says how soft or porous the segment looks
+        (:func:`graspkit.strategy.features.softness`: local roughness, the residual of the best
+        plane, and the share of holes inside the footprint's hull); :data:`SOFT_PRIOR` is the
+        share of deformable items in the ARC'17 catalog, the floor for an item that does not
+        look soft.  The other strategies follow in the thesis's order.  A named item
         that the catalog passport marks deformable is planned with ``soft=True``.
 
         Parameters
@@ -241,7 +251,8 @@ class Picker:
             soft = softness(cloud.points, up=self.up)[0] if len(cloud.points) >= 10 else 0.0
         except GraspkitError:
             soft = 0.0
-        value = {k: best[k] * (1.0 - soft) if get_gripper(strategies[k].gripper).is_suction else best[k]
+        p_soft = max(soft, SOFT_PRIOR)
+        value = {k: best[k] * (1.0 - p_soft) if get_gripper(strategies[k].gripper).is_suction else best[k] * p_soft
                  for k in best}
         first = max(sorted(value), key=lambda k: value[k])  # ties keep the thesis's order
         order = [first] + [k for k in range(len(strategies)) if k != first]
