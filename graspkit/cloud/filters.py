@@ -172,6 +172,25 @@ def _knn(pts: np.ndarray, k: int, distance_upper_bound: float | None = None) -> 
     return dist.reshape(n, k), idx.reshape(n, k).astype(np.intp, copy=False)
 
 
+def _knn_tree(pts: np.ndarray):
+    """The k-NN tree :func:`_knn` uses over ``pts`` (pykdtree's when installed, else cKDTree)."""
+    return _PyKDTree(pts) if _PyKDTree is not None else cKDTree(pts)
+
+
+def _knn_query(tree, query: np.ndarray, k: int) -> np.ndarray:
+    """Indices (M, k) intp of the ``k`` nearest points of ``tree`` to each row of ``query``.
+
+    The same neighbours, in the same order, as :func:`_knn` over the tree's points; one thread
+    per call for cKDTree (callers split the rows over threads themselves).
+    """
+    m = len(query)
+    if isinstance(tree, cKDTree):
+        idx = tree.query(query, k=k, workers=1)[1]
+    else:
+        idx = tree.query(query, k=k, sqr_dists=True)[1]
+    return idx.reshape(m, k).astype(np.intp, copy=False)
+
+
 # -- masks ---------------------------------------------------------------------------------------
 def finite_mask(points: PointsLike) -> np.ndarray:
     """Rows whose three coordinates are finite.

@@ -27,7 +27,8 @@ from scipy.spatial import cKDTree
 
 from ..errors import InvalidParameterError
 from .._validate import check_int, check_positive
-from .filters import _knn, _prepare
+from ._split import row_blocks, run_parallel, split_halves
+from .filters import _knn_query, _knn_tree, _prepare
 from .types import PointsLike, _check_array, _raw_array
 
 __all__ = ["NormalParams", "estimate_normals", "orient_normals", "knn_normals"]
@@ -185,66 +186,141 @@ def _smallest_eigvec(c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 _PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
 
 
-def _cov_knn(pts: np.ndarray, idx: np.ndarray):
-    """Covariance entries (6, N) and neighbour counts from an (N, k) neighbour index table.
+def _cov_rows(cols: Sequence[np.ndarray], idx: np.ndarray, rows) -> np.ndarray:
+    """Covariance entries (6, M) of the query rows ``rows`` over their (M, k) neighbour table.
 
-    Entries equal to ``len(pts)`` (cKDTree's "no neighbour" in a bounded search) are ignored.
-    Offsets ``d = p_j - p_i`` from the query point are used, and the covariance is
-    ``S2 / n - (S1 / n)(S1 / n)^T`` with ``S1 = sum d``, ``S2 = sum d d^T``: offsets are of the
-    neighbourhood's size, so the raw moments do not cancel catastrophically as they would on
-    absolute coordinates.  Measured on 30k ARC points, k = 20: 7 ms, against 11 ms for
-    centring on the mean first and 85 ms for an ``(N, k, 3)`` einsum.
+    ``cols`` are the three coordinate columns of the cloud (contiguous), ``rows`` a slice or
+    index array of the query points.  Offsets ``d = p_j - p_i`` from the query point are used,
+    and the covariance is ``S2 / k - (S1 / k)(S1 / k)^T`` with ``S1 = sum d``, ``S2 = sum d d^T``:
+    offsets are of the neighbourhood's size, so the raw moments do not cancel catastrophically as
+    they would on absolute coordinates.  Measured on 30k ARC points, k = 20: 7 ms, against 11 ms
+    for centring on the mean first and 85 ms for an ``(N, k, 3)`` einsum.
     """
-    n, k = idx.shape
-    missing = idx >= n
-    if missing.any():
-        # a missing neighbour becomes the point itself: a zero offset adds nothing to the sums
-        idx = np.where(missing, np.arange(n)[:, None], idx)
-        cnt = (k - missing.sum(axis=1)).astype(np.float64)
-    else:
-        cnt = np.full(n, float(k))
+    m, k = idx.shape
+    cnt = np.full(m, float(k))
     offsets, s1 = [], []
-    for axis in range(3):  # per coordinate: contiguous (N, k) tables
-        col = np.ascontiguousarray(pts[:, axis])
+    for col in cols:  # per coordinate: contiguous (M, k) tables
         d = col[idx]
-        d -= col[:, None]
+        d -= col[rows, None]
         offsets.append(d)
         s1.append(d.sum(axis=1) / cnt)
-    c = np.empty((6, n))
+    c = np.empty((6, m))
     for j, (a, b) in enumerate(_PAIRS):
         np.einsum("ij,ij->i", offsets[a], offsets[b], out=c[j])
         c[j] /= cnt
         c[j] -= s1[a] * s1[b]
-    return c, cnt
+    return c
 
 
-def _cov_radius(pts: np.ndarray, tree: cKDTree, radius: float):
+def _columns(pts: np.ndarray) -> list[np.ndarray]:
+    return [np.ascontiguousarray(pts[:, axis]) for axis in range(3)]
+
+
+def _knn_normals(pts: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Normals and curvature over the ``k`` nearest neighbours, in row blocks over the cores.
+
+    One tree; each block of rows goes through its query, covariances and eigen-solve in one
+    worker thread, so its (rows, k) tables stay in the cache and both cores work throughout.
+    Every row gets the bits it would get in one piece.  Measured on 30k ARC points (k = 20,
+    ``benchmarks/bench_normals.py``): the tree query is about three quarters of the work.
+    """
+    n = len(pts)
+    tree = _knn_tree(pts)
+    cols = _columns(pts)
+    normals, curvature = np.empty((n, 3)), np.empty(n)
+
+    def block(span: tuple[int, int]) -> None:
+        rows = slice(*span)
+        c = _cov_rows(cols, _knn_query(tree, pts[rows], k), rows)
+        normals[rows], curvature[rows] = _smallest_eigvec(c)
+
+    run_parallel(block, row_blocks(n, per_row=k))
+    return normals, curvature
+
+
+def _eig_blocks(c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_smallest_eigvec` over column blocks of ``c`` (6, N), spread over the cores."""
+    n = c.shape[1]
+    normals, curvature = np.empty((n, 3)), np.empty(n)
+
+    def block(span: tuple[int, int]) -> None:
+        rows = slice(*span)
+        normals[rows], curvature[rows] = _smallest_eigvec(c[:, rows])
+
+    run_parallel(block, row_blocks(n, per_row=16))
+    return normals, curvature
+
+
+def _cov_radius(pts: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
     """Covariance entries (6, N) and counts over all neighbours within ``radius`` (ragged).
 
-    The neighbour pairs ``(i, j)``, ``i < j``, form a sparse adjacency ``A``; one sparse
-    product ``(I + A + A^T) X`` with ``X = [1, q, q q^T]`` per point gives every neighbourhood's
+    The neighbour pairs ``(i, j)``, ``i < j``, form a sparse adjacency ``A``; the sparse
+    products ``(I + A + A^T) X`` with ``X = [1, q, q q^T]`` per point give every neighbourhood's
     count, first and second moments at once, ``q`` being the points relative to the cloud's
     centroid.  The covariance is ``S2 / n - (S1 / n)(S1 / n)^T``; the raw moments cancel about
     ``log10(extent^2 / radius^2)`` digits, leaving ~1e-11 relative accuracy for a 1 m cloud at
-    1 cm.  Measured on 30k ARC points at 1 cm (334k pairs): 6 ms after the pair query, against
-    30 ms for ``bincount`` scatter-adds and 20 ms when converting to CSR first.
+    1 cm.  The pair search and the products run as two half-clouds in parallel
+    (:func:`split_halves`: the first half with a band of the second one ``radius`` wide keeps the
+    pairs across the cut).  Measured on 30k ARC points at 1 cm (334k pairs): 6 ms for the
+    products after the pair query, against 30 ms for ``bincount`` scatter-adds.
     """
     n = len(pts)
-    pairs = tree.query_pairs(radius, output_type="ndarray")
     q = pts - pts.mean(axis=0)
     moments = np.empty((n, 10))
     moments[:, 0] = 1.0
     moments[:, 1:4] = q
     for c, (a, b) in enumerate(_PAIRS):
         np.multiply(q[:, a], q[:, b], out=moments[:, 4 + c])
-    adj = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    sums = moments + adj @ moments + adj.T @ moments
+    halves = split_halves(pts, radius)
+    if halves is None:
+        parts = [(None, n)]
+    else:
+        first, band, second = halves
+        parts = [(np.concatenate([first, band]), len(first)), (second, len(second))]
+
+    def pair_sums(part) -> np.ndarray:
+        rows, own = part  # pairs with both ends past ``own`` (the band) belong to the other part
+        sub = pts if rows is None else pts[rows]
+        pairs = cKDTree(sub).query_pairs(radius, output_type="ndarray")
+        if own < len(sub):
+            pairs = pairs[(pairs[:, 0] < own) | (pairs[:, 1] < own)]
+        if rows is not None:
+            pairs = rows[pairs]
+        adj = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+        return adj @ moments + adj.T @ moments
+
+    sums = moments
+    for part in run_parallel(pair_sums, parts):
+        sums = sums + part
     cnt = sums[:, 0]
     mean = sums[:, 1:4] / cnt[:, None]
     c = np.empty((6, n))
     for jj, (a, b) in enumerate(_PAIRS):
         c[jj] = sums[:, 4 + jj] / cnt - mean[:, a] * mean[:, b]
     return c, cnt
+
+
+def _cap_neighbours(pts: np.ndarray, cov: np.ndarray, cnt: np.ndarray, max_nn: int) -> None:
+    """Where more than ``max_nn`` points lie within the radius, use the ``max_nn`` nearest (in place).
+
+    Those points' ``max_nn`` nearest neighbours all lie within the radius, so an unbounded k-NN
+    query of just those rows gives Open3D's hybrid neighbourhood; the other rows keep their
+    radius covariance, which is already the hybrid one.  On 30k ARC points at 1 cm, 21 % of the
+    points have more than 30 neighbours: querying only them, against a radius-bounded k = 30
+    query of every point, costs about a third.
+    """
+    sat = np.flatnonzero(cnt > max_nn)
+    if not len(sat):
+        return
+    tree = _knn_tree(pts)
+    cols = _columns(pts)
+
+    def block(span: tuple[int, int]) -> None:
+        rows = sat[span[0]:span[1]]
+        cov[:, rows] = _cov_rows(cols, _knn_query(tree, pts[rows], max_nn), rows)
+
+    run_parallel(block, row_blocks(len(sat), per_row=max_nn))
+    cnt[sat] = float(max_nn)
 
 
 # -- public API --------------------------------------------------------------------------------------
@@ -305,16 +381,15 @@ def estimate_normals(
     if radius is None:
         k_eff = min(int(k), n)
         if k_eff < MIN_NEIGHBOURS:
-            cov, cnt = np.zeros((6, n)), np.full(n, float(k_eff))
+            normals, curvature = _smallest_eigvec(np.zeros((6, n)))
         else:
-            cov, cnt = _cov_knn(pts, _knn(pts, k_eff)[1])
-    elif max_nn is not None:
-        k_eff = min(int(max_nn), n)
-        cov, cnt = _cov_knn(pts, _knn(pts, k_eff, distance_upper_bound=float(radius))[1])
+            normals, curvature = _knn_normals(pts, k_eff)
+        cnt = np.full(n, float(k_eff))
     else:
-        cov, cnt = _cov_radius(pts, cKDTree(pts), float(radius))
-
-    normals, curvature = _smallest_eigvec(cov)
+        cov, cnt = _cov_radius(pts, float(radius))
+        if max_nn is not None:
+            _cap_neighbours(pts, cov, cnt, min(int(max_nn), n))
+        normals, curvature = _eig_blocks(cov)
     few = cnt < MIN_NEIGHBOURS
     if few.any():
         normals[few] = np.nan
