@@ -7,7 +7,7 @@ through its query, covariances and eigen-solve (a block's arrays stay in the cac
 radius search runs as two half-clouds.  Every row's result is computed by the same operations
 as in one piece, so the split changes no bit of the output.
 
-The pool is made on first use and kept.  Its threads run pykdtree with one OpenMP thread each
+The pool is made on first use and kept (a forked child makes its own).  Its threads run pykdtree with one OpenMP thread each
 (the pool is the parallelism); the calling thread keeps its own OpenMP setting.  ``OMP_NUM_THREADS``
 caps the pool too, so ``OMP_NUM_THREADS=1`` runs everything in the calling thread.
 """
@@ -17,7 +17,7 @@ from __future__ import annotations
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
-from typing import Callable, Iterable, Sequence, TypeVar
+from typing import Callable, Sequence, TypeVar
 
 import numpy as np
 
@@ -53,6 +53,17 @@ def _single_openmp_thread() -> None:
         ThreadpoolController().select(user_api="openmp").limit(limits=1)
     except Exception:  # noqa: BLE001 - threadpoolctl missing or no OpenMP runtime: only speed
         pass
+
+
+def _forget_pool() -> None:
+    """In a forked child: the parent's pool threads do not exist there, so make a new pool."""
+    global _LOCK
+    _LOCK = threading.Lock()
+    _state["pool"], _state["size"] = None, 0
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_pool)
 
 
 def _pool(size: int) -> ThreadPoolExecutor:
@@ -144,9 +155,3 @@ def split_halves(pts: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray
     if not len(first) or len(band) > n // 4:
         return None
     return first, band, second
-
-
-def concat(parts: Iterable[np.ndarray], dtype: type = np.intp) -> np.ndarray:
-    """Concatenate index arrays (an empty result of ``dtype`` for no parts)."""
-    parts = list(parts)
-    return np.concatenate(parts) if parts else np.empty(0, dtype=dtype)

@@ -282,3 +282,65 @@ def test_knn_normals_on_a_plane_with_a_shared_tree():
     n = knn_normals(cKDTree(pts), pts, 10, query=np.arange(0, 300, 7))
     assert n.shape == (43, 3)
     np.testing.assert_allclose(np.abs(n[:, 2]), 1.0, atol=1e-9)
+
+
+def _split_cloud(n=9000, seed=3):
+    """A curved, noisy surface large enough to be split over threads (row blocks, two halves)."""
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(-0.15, 0.15, (n, 2))
+    z = 0.6 + 0.8 * (xy[:, 0] ** 2 + 0.5 * xy[:, 1] ** 2) + rng.normal(scale=3e-4, size=n)
+    return np.column_stack([xy, z])
+
+
+def test_threaded_split_gives_the_bits_of_one_piece(monkeypatch):
+    from graspkit.cloud import _split
+
+    pts = _split_cloud()
+    assert len(_split.row_blocks(len(pts), 20)) > 1 or _split.n_workers() == 1
+    modes = [{"k": 20}, {"radius": 0.01}, {"radius": 0.01, "max_nn": 15}]
+    split = [estimate_normals(pts, **kw) for kw in modes]
+    monkeypatch.setattr(_split, "n_workers", lambda: 1)
+    assert _split.row_blocks(len(pts), 20) == [(0, len(pts))] and _split.split_halves(pts, 0.01) is None
+    whole = [estimate_normals(pts, **kw) for kw in modes]
+    (n_a, c_a), (n_b, c_b) = split[0], whole[0]
+    assert np.array_equal(n_a, n_b) and np.array_equal(c_a, c_b)  # k-NN: row blocks change no bit
+    for (n_a, c_a), (n_b, c_b) in zip(split[1:], whole[1:]):  # radius: sums in another order
+        assert np.max(_angle_deg(n_a, n_b)) < 1e-5  # arccos resolves ~1e-6 deg near 1
+        np.testing.assert_allclose(c_a, c_b, atol=1e-12)
+
+
+def test_hybrid_on_a_large_cloud_matches_the_bounded_knn_reference():
+    pts = _split_cloud(n=6000, seed=5)
+    tree = cKDTree(pts)
+    _, hyb = tree.query(pts, k=15, distance_upper_bound=0.01)
+    nbs = [row[row < len(pts)] for row in hyb]
+    saturated = np.array([len(nb) == 15 for nb in nbs])
+    assert 0.2 < saturated.mean() < 1.0  # both kinds of row: capped by max_nn and by the radius
+    n, curv = estimate_normals(pts, radius=0.01, max_nn=15, viewpoint=None)
+    ok = np.array([len(nb) >= 3 for nb in nbs])
+    ref_n, ref_c = _reference_normals(pts, [nb for nb in nbs if len(nb) >= 3])
+    assert np.max(_angle_deg(n[ok], ref_n)) < 1e-4
+    np.testing.assert_allclose(curv[ok], ref_c, atol=1e-9)
+
+
+def test_row_blocks_and_halves_cover_the_cloud(monkeypatch):
+    from graspkit.cloud import _split
+
+    monkeypatch.setattr(_split, "n_workers", lambda: 2)
+    blocks = _split.row_blocks(30_000, per_row=20)
+    assert blocks[0][0] == 0 and blocks[-1][1] == 30_000 and len(blocks) >= 4
+    assert all(a[1] == b[0] for a, b in zip(blocks, blocks[1:]))
+    assert _split.row_blocks(1000, per_row=20) == [(0, 1000)] and _split.row_blocks(0) == []
+    pts = _split_cloud(n=8000, seed=1)
+    first, band, second = _split.split_halves(pts, 0.01)
+    assert len(first) + len(second) == len(pts) and not np.intersect1d(first, second).size
+    assert np.isin(band, second).all()
+    # every pair closer than the margin lies inside one part: (first + band) or second
+    pairs = cKDTree(pts).query_pairs(0.01, output_type="ndarray")
+    part_a = np.zeros(len(pts), bool)
+    part_a[first] = part_a[band] = True
+    in_b = np.zeros(len(pts), bool)
+    in_b[second] = True
+    assert (part_a[pairs].all(axis=1) | in_b[pairs].all(axis=1)).all()
+    monkeypatch.setattr(_split, "n_workers", lambda: 1)
+    assert _split.run_parallel(lambda x: x * 2, [1, 2, 3]) == [2, 4, 6]
