@@ -115,12 +115,16 @@ def row_blocks(n: int, per_row: int = 1, target: int = 131_072, min_rows: int = 
     Returns
     -------
     list of (int, int)
-        One range when there is one worker or few rows; otherwise at least two per worker.
+        One range when there is one worker or few rows; otherwise at least two per worker, as
+        many for each worker and of (nearly) equal sizes.
     """
     workers = n_workers()
     if workers == 1 or n < 2 * min_rows:
         return [(0, n)] if n else []
     size = max(min_rows, min(target // max(per_row, 1), -(-n // (2 * workers))))
+    count = -(-n // size)
+    count = workers * -(-count // workers)  # a multiple of the workers, of equal sizes: no straggler
+    size = -(-n // count)
     return [(s, min(s + size, n)) for s in range(0, n, size)]
 
 

@@ -5,10 +5,14 @@ within a radius, or at most ``max_nn`` of them within a radius) is formed, and t
 its smallest eigenvalue is the normal.  Curvature is PCL's *surface variation*
 ``lambda_min / (lambda_0 + lambda_1 + lambda_2)`` (0 on a plane, 1/3 for an isotropic blob).
 
-Everything is batched: one KD-tree query for all points, covariances by array reductions over
-an ``(N, k)`` neighbour table (or sparse sums over neighbour pairs for the ragged radius case),
-and a closed-form symmetric 3x3 eigen-solve for all points at once, with LAPACK (``eigh``) as
-the fallback for the few nearly degenerate neighbourhoods where the closed form loses accuracy.
+Everything is batched: KD-tree queries for blocks of thousands of points, covariances by array
+reductions over a ``(rows, k)`` neighbour table (or sparse sums over neighbour pairs for the
+ragged radius case), and a closed-form symmetric 3x3 eigen-solve for all rows at once, with
+LAPACK (``eigh``) as the fallback for the few nearly degenerate neighbourhoods where the closed
+form loses accuracy.  The blocks (k-NN) and two half-clouds (radius pairs) run on the machine's
+cores in parallel (:mod:`graspkit.cloud._split`); a k-NN row gets the same bits as in one piece.
+The hybrid search (at most ``max_nn`` within a radius) is the radius covariance, replaced by a
+``max_nn``-nearest query at just the rows that have more than ``max_nn`` points within the radius.
 
 References
 ----------
