@@ -117,14 +117,18 @@ def _prepare(points: PointsLike, name: str = "points", min_points: int = 1):
         The finite rows (``raw`` itself when ``mask`` is None), ``M >= min_points``.
     """
     raw = _check_array(_raw_array(points)[0], name, min_points)  # shape, dtype, inf
-    fin = np.isfinite(raw)
-    if fin.all():  # flat test first: the common case, no copy
+    # min and max propagate NaN: both finite means every coordinate is (the common case: two
+    # passes without allocation, no copy; 2.5x faster than isfinite().all() plus the extent)
+    lo, hi = (float(raw.min()), float(raw.max())) if raw.size else (0.0, 0.0)
+    if np.isfinite(lo) and np.isfinite(hi):
         mask, pts = None, np.ascontiguousarray(raw)
     else:
+        fin = np.isfinite(raw)
         # 3x faster than fin.all(axis=1); np.compress is 4x faster than raw[mask] here
         mask = fin[:, 0] & fin[:, 1] & fin[:, 2]
         pts = np.compress(mask, raw, axis=0)
-    if len(pts) < min_points or (len(pts) and max(pts.max(), -pts.min()) > MM_WARN_THRESHOLD_M):
+        lo, hi = (float(pts.min()), float(pts.max())) if len(pts) else (0.0, 0.0)
+    if len(pts) < min_points or max(hi, -lo) > MM_WARN_THRESHOLD_M:
         as_points(pts if len(pts) else raw, name=name, min_points=min_points)  # standard error / warning
     return raw, mask, pts
 

@@ -242,6 +242,8 @@ def _check_array(raw: Any, name: str, min_points: int = 1) -> np.ndarray:
 
 def _check_extent(arr: np.ndarray, name: str) -> None:
     """Raise for ``inf`` or ``|coordinate| > MAX_COORD_M`` in float64 ``(N, 3)`` (NaN passes)."""
+    if arr.size and max(-arr.min(), arr.max()) <= MAX_COORD_M:  # no allocation; NaN goes below
+        return
     with np.errstate(invalid="ignore"):
         big = np.abs(arr) > MAX_COORD_M  # inf is big, NaN is not
     if not big.any():
