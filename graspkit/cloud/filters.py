@@ -27,6 +27,7 @@ except ImportError:  # pragma: no cover - pykdtree is a runtime dependency; the 
     _PyKDTree = None
 
 from .._validate import check_int, check_positive
+from ._split import n_workers, run_parallel
 from ..errors import InvalidCloudError, InvalidParameterError
 from .types import MM_WARN_THRESHOLD_M, Cloud, PointsLike, _check_array, _raw_array, as_points
 
@@ -51,6 +52,9 @@ _MAX_CELLS = 2**62
 #: voxel lookup table over the 5.5M cells 1.9-25 ms (page faults), a dense ``bincount`` over
 #: all cells 25 ms.  The packed sort is used when keys fit in 31 bits, argsort otherwise.
 _PACK_BITS = 32
+
+#: Fewest keys sorted as two halves in parallel (below, one sort on one core is quicker).
+_PARALLEL_SORT_MIN = 65_536
 
 
 # -- parameters ----------------------------------------------------------------------------------
@@ -309,6 +313,23 @@ def _voxel_keys(pts: np.ndarray, leaf: float):
     return ijk[0] + dims[0] * (ijk[1] + dims[1] * ijk[2]), lo_f, dims
 
 
+def _sort_unique(a: np.ndarray) -> None:
+    """Sort distinct int64 values in place, the two halves on two cores for large arrays.
+
+    Each half is sorted in its own thread, then timsort (``kind="stable"``) merges the two
+    ascending runs in one linear pass.  The values are distinct, so the result is the one
+    ``a.sort()`` gives.  Measured on the 192k packed keys of the ARC'17 frame: the merge takes
+    0.22 ms against 2.5 ms for the whole sort on one core.
+    """
+    n = len(a)
+    if n < _PARALLEL_SORT_MIN or n_workers() == 1:
+        a.sort()
+        return
+    half = n // 2
+    run_parallel(lambda part: part.sort(), [a[:half], a[half:]])
+    a.sort(kind="stable")
+
+
 def _group(key: np.ndarray):
     """Voxel number (ordered by key) of every point, the occupied keys and their counts."""
     n = len(key)
@@ -317,7 +338,7 @@ def _group(key: np.ndarray):
         packed = key.astype(np.int64)
         packed <<= _PACK_BITS
         packed |= np.arange(n, dtype=np.int64)
-        packed.sort()
+        _sort_unique(packed)
         order = packed & ((1 << _PACK_BITS) - 1)
         packed >>= _PACK_BITS
         skey = packed

@@ -275,3 +275,17 @@ def test_statistical_outlier_removal_scipy_fallback_agrees(monkeypatch):
     monkeypatch.setattr(filters, "_PyKDTree", None)
     np.testing.assert_array_equal(statistical_outlier_removal(pts, k=8), fast)
     np.testing.assert_array_equal(fast, _sor_reference(pts, 8, 1.0))
+
+
+def test_parallel_sort_of_distinct_keys_equals_one_sort(monkeypatch):
+    from graspkit.cloud import _split, filters
+
+    monkeypatch.setattr(_split, "n_workers", lambda: 2)
+    monkeypatch.setattr(filters, "n_workers", lambda: 2)
+    keys = np.random.default_rng(0).permutation(200_000).astype(np.int64) * 7 - 3
+    got = keys.copy()
+    filters._sort_unique(got)
+    assert np.array_equal(got, np.sort(keys))
+    small = keys[:100].copy()
+    filters._sort_unique(small)
+    assert np.array_equal(small, np.sort(keys[:100]))
