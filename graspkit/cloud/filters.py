@@ -53,7 +53,8 @@ _MAX_CELLS = 2**62
 #: all cells 25 ms.  The packed sort is used when keys fit in 31 bits, argsort otherwise.
 _PACK_BITS = 32
 
-#: Fewest keys sorted as two halves in parallel (below, one sort on one core is quicker).
+#: Fewest points for which the voxel grid's sort and centroid sums run on several cores (below,
+#: one core is quicker).
 _PARALLEL_SORT_MIN = 65_536
 
 
@@ -504,8 +505,15 @@ def voxel_grid(
     inv_used = inv[used]
 
     cent = np.empty((m, 3), dtype=np.float64)
-    for axis in range(3):  # three bincounts: one per coordinate
+
+    def axis_sums(axis: int) -> None:  # three bincounts, one per coordinate (on the cores when large)
         cent[:, axis] = np.bincount(inv_used, weights=pts[used, axis], minlength=m)
+
+    if len(inv_used) >= _PARALLEL_SORT_MIN:
+        run_parallel(axis_sums, [0, 1, 2])
+    else:
+        for axis in range(3):
+            axis_sums(axis)
     cent /= counts[:, None]
     # voxel coordinates of each output voxel, decoded from its key
     ijk = np.empty((m, 3), dtype=np.float64)
