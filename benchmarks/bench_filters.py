@@ -5,11 +5,20 @@ back-projected with its intrinsics and camera pose: 307,200 rows (organized, NaN
 sensor saw nothing), of which 192,143 are finite.  Open3D cannot take NaN rows, so both
 libraries are timed on the finite points; graspkit is also timed on the whole organized frame.
 
-Run with ``pytest benchmarks/bench_filters.py`` (the Open3D rows need the ``bench`` extra).
+Run with ``pytest benchmarks/bench_filters.py`` (the Open3D rows need the ``bench`` extra), or
+interleaved -- graspkit and Open3D called in turn, per-run ratios -- with
+``python benchmarks/bench_filters.py --rounds 40`` (``--before DIR``: also another checkout's
+graspkit, for before/after in the same rounds).
 """
 
 from __future__ import annotations
 
+import argparse
+import importlib
+import shutil
+import sys
+import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -95,3 +104,55 @@ def test_voxel_grid_open3d_organized_frame(benchmark, frame):
     out = benchmark.pedantic(run, setup=setup, rounds=30, warmup_rounds=2)
     benchmark.extra_info["points_in"] = len(frame)
     benchmark.extra_info["voxels_out"] = len(out.points)
+
+
+def interleaved(rounds: int = 40, before: Path | None = None) -> dict:
+    """Voxel grid of the 192k finite points: graspkit, Open3D (and ``before``) in turn.
+
+    Returns the median and best wall times (ms) of each and the median per-round ratio to Open3D.
+    """
+    import open3d as o3d
+
+    frame = arc_frame()
+    pts = np.ascontiguousarray(frame[np.isfinite(frame).all(axis=1)])
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    with tempfile.TemporaryDirectory() as tmp:
+        calls = {"graspkit": lambda: voxel_grid(pts, LEAF), "open3d": lambda: cloud.voxel_down_sample(LEAF)}
+        if before is not None:
+            shutil.copytree(before / "graspkit", Path(tmp) / "graspkit_before")
+            sys.path.insert(0, tmp)
+            old = importlib.import_module("graspkit_before.cloud.filters").voxel_grid
+            calls["before"] = lambda: old(pts, LEAF)
+        for fn in calls.values():
+            fn()
+        times = {key: [] for key in calls}
+        for _ in range(rounds):
+            for key, fn in calls.items():
+                t0 = time.perf_counter()
+                fn()
+                times[key].append((time.perf_counter() - t0) * 1e3)
+    out = {}
+    for key, ts in times.items():
+        ts = np.asarray(ts)
+        out[f"{key}_median_ms"], out[f"{key}_best_ms"] = float(np.median(ts)), float(ts.min())
+        if key != "open3d":
+            out[f"{key}_ratio"] = float(np.median(ts / np.asarray(times["open3d"])))
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description="voxel grid, graspkit and Open3D interleaved")
+    ap.add_argument("--rounds", type=int, default=40)
+    ap.add_argument("--before", type=Path, default=None, help="another checkout to compare (its graspkit/)")
+    args = ap.parse_args(argv)
+    r = interleaved(args.rounds, args.before)
+    line = (f"voxel grid 5 mm, 192k points: graspkit {r['graspkit_median_ms']:.2f} ms (best {r['graspkit_best_ms']:.2f})"
+            f"  Open3D {r['open3d_median_ms']:.2f} ms (best {r['open3d_best_ms']:.2f})  per-run ratio {r['graspkit_ratio']:.2f}")
+    if "before_ratio" in r:
+        line += f"  | before {r['before_median_ms']:.2f} ms, ratio {r['before_ratio']:.2f}"
+    print(line)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
