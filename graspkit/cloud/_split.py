@@ -29,6 +29,7 @@ R = TypeVar("R")
 #: Most threads the pool uses (beyond a few, the memory bandwidth of these kernels is the limit).
 _MAX_WORKERS = 8
 
+_PREFIX = "graspkit-split"
 _LOCK = threading.Lock()
 _state: dict = {"pool": None, "size": 0}
 
@@ -71,7 +72,7 @@ def _pool(size: int) -> ThreadPoolExecutor:
         if _state["pool"] is None or _state["size"] < size:
             if _state["pool"] is not None:
                 _state["pool"].shutdown(wait=False)
-            _state["pool"] = ThreadPoolExecutor(size, thread_name_prefix="graspkit-split",
+            _state["pool"] = ThreadPoolExecutor(size, thread_name_prefix=_PREFIX,
                                                 initializer=_single_openmp_thread)
             _state["size"] = size
         return _state["pool"]
@@ -93,7 +94,8 @@ def run_parallel(fn: Callable[[T], R], items: Sequence[T]) -> list[R]:
         One result per item.
     """
     workers = n_workers()
-    if workers == 1 or len(items) <= 1:
+    nested = threading.current_thread().name.startswith(_PREFIX)  # a pool thread would wait on itself
+    if workers == 1 or len(items) <= 1 or nested:
         return [fn(x) for x in items]
     return list(_pool(workers).map(fn, items))
 

@@ -344,3 +344,11 @@ def test_row_blocks_and_halves_cover_the_cloud(monkeypatch):
     assert (part_a[pairs].all(axis=1) | in_b[pairs].all(axis=1)).all()
     monkeypatch.setattr(_split, "n_workers", lambda: 1)
     assert _split.run_parallel(lambda x: x * 2, [1, 2, 3]) == [2, 4, 6]
+
+
+def test_split_inside_a_pool_thread_runs_inline(monkeypatch):
+    from graspkit.cloud import _split
+
+    monkeypatch.setattr(_split, "n_workers", lambda: 2)
+    inner = _split.run_parallel(lambda x: _split.run_parallel(lambda y: y + x, [1, 2]), [10, 20])
+    assert inner == [[11, 12], [21, 22]]  # no deadlock: the nested call does not wait on the pool
