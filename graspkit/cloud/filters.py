@@ -27,6 +27,7 @@ except ImportError:  # pragma: no cover - pykdtree is a runtime dependency; the 
     _PyKDTree = None
 
 from .._validate import check_int, check_positive
+from ._split import n_workers, run_parallel
 from ..errors import InvalidCloudError, InvalidParameterError
 from .types import MM_WARN_THRESHOLD_M, Cloud, PointsLike, _check_array, _raw_array, as_points
 
@@ -51,6 +52,10 @@ _MAX_CELLS = 2**62
 #: voxel lookup table over the 5.5M cells 1.9-25 ms (page faults), a dense ``bincount`` over
 #: all cells 25 ms.  The packed sort is used when keys fit in 31 bits, argsort otherwise.
 _PACK_BITS = 32
+
+#: Fewest points for which the voxel grid's sort and centroid sums run on several cores (below,
+#: one core is quicker).
+_PARALLEL_SORT_MIN = 65_536
 
 
 # -- parameters ----------------------------------------------------------------------------------
@@ -117,14 +122,18 @@ def _prepare(points: PointsLike, name: str = "points", min_points: int = 1):
         The finite rows (``raw`` itself when ``mask`` is None), ``M >= min_points``.
     """
     raw = _check_array(_raw_array(points)[0], name, min_points)  # shape, dtype, inf
-    fin = np.isfinite(raw)
-    if fin.all():  # flat test first: the common case, no copy
+    # min and max propagate NaN: both finite means every coordinate is (the common case: two
+    # passes without allocation, no copy; 2.5x faster than isfinite().all() plus the extent)
+    lo, hi = (float(raw.min()), float(raw.max())) if raw.size else (0.0, 0.0)
+    if np.isfinite(lo) and np.isfinite(hi):
         mask, pts = None, np.ascontiguousarray(raw)
     else:
+        fin = np.isfinite(raw)
         # 3x faster than fin.all(axis=1); np.compress is 4x faster than raw[mask] here
         mask = fin[:, 0] & fin[:, 1] & fin[:, 2]
         pts = np.compress(mask, raw, axis=0)
-    if len(pts) < min_points or (len(pts) and max(pts.max(), -pts.min()) > MM_WARN_THRESHOLD_M):
+        lo, hi = (float(pts.min()), float(pts.max())) if len(pts) else (0.0, 0.0)
+    if len(pts) < min_points or max(hi, -lo) > MM_WARN_THRESHOLD_M:
         as_points(pts if len(pts) else raw, name=name, min_points=min_points)  # standard error / warning
     return raw, mask, pts
 
@@ -170,6 +179,25 @@ def _knn(pts: np.ndarray, k: int, distance_upper_bound: float | None = None) -> 
     bound = np.inf if distance_upper_bound is None else float(distance_upper_bound)
     dist, idx = cKDTree(pts).query(pts, k=k, distance_upper_bound=bound, workers=-1)
     return dist.reshape(n, k), idx.reshape(n, k).astype(np.intp, copy=False)
+
+
+def _knn_tree(pts: np.ndarray):
+    """The k-NN tree :func:`_knn` uses over ``pts`` (pykdtree's when installed, else cKDTree)."""
+    return _PyKDTree(pts) if _PyKDTree is not None else cKDTree(pts)
+
+
+def _knn_query(tree, query: np.ndarray, k: int) -> np.ndarray:
+    """Indices (M, k) intp of the ``k`` nearest points of ``tree`` to each row of ``query``.
+
+    The same neighbours, in the same order, as :func:`_knn` over the tree's points; one thread
+    per call for cKDTree (callers split the rows over threads themselves).
+    """
+    m = len(query)
+    if isinstance(tree, cKDTree):
+        idx = tree.query(query, k=k, workers=1)[1]
+    else:
+        idx = tree.query(query, k=k, sqr_dists=True)[1]
+    return idx.reshape(m, k).astype(np.intp, copy=False)
 
 
 # -- masks ---------------------------------------------------------------------------------------
@@ -286,6 +314,23 @@ def _voxel_keys(pts: np.ndarray, leaf: float):
     return ijk[0] + dims[0] * (ijk[1] + dims[1] * ijk[2]), lo_f, dims
 
 
+def _sort_unique(a: np.ndarray) -> None:
+    """Sort distinct int64 values in place, the two halves on two cores for large arrays.
+
+    Each half is sorted in its own thread, then timsort (``kind="stable"``) merges the two
+    ascending runs in one linear pass.  The values are distinct, so the result is the one
+    ``a.sort()`` gives.  Measured on the 192k packed keys of the ARC'17 frame: the merge takes
+    0.22 ms against 2.5 ms for the whole sort on one core.
+    """
+    n = len(a)
+    if n < _PARALLEL_SORT_MIN or n_workers() == 1:
+        a.sort()
+        return
+    half = n // 2
+    run_parallel(lambda part: part.sort(), [a[:half], a[half:]])
+    a.sort(kind="stable")
+
+
 def _group(key: np.ndarray):
     """Voxel number (ordered by key) of every point, the occupied keys and their counts."""
     n = len(key)
@@ -294,7 +339,7 @@ def _group(key: np.ndarray):
         packed = key.astype(np.int64)
         packed <<= _PACK_BITS
         packed |= np.arange(n, dtype=np.int64)
-        packed.sort()
+        _sort_unique(packed)
         order = packed & ((1 << _PACK_BITS) - 1)
         packed >>= _PACK_BITS
         skey = packed
@@ -460,8 +505,15 @@ def voxel_grid(
     inv_used = inv[used]
 
     cent = np.empty((m, 3), dtype=np.float64)
-    for axis in range(3):  # three bincounts: one per coordinate
+
+    def axis_sums(axis: int) -> None:  # three bincounts, one per coordinate (on the cores when large)
         cent[:, axis] = np.bincount(inv_used, weights=pts[used, axis], minlength=m)
+
+    if len(inv_used) >= _PARALLEL_SORT_MIN:
+        run_parallel(axis_sums, [0, 1, 2])
+    else:
+        for axis in range(3):
+            axis_sums(axis)
     cent /= counts[:, None]
     # voxel coordinates of each output voxel, decoded from its key
     ijk = np.empty((m, 3), dtype=np.float64)
