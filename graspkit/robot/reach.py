@@ -14,8 +14,9 @@
    (:func:`~graspkit.robot.dial.tool_roll`) lies deep inside Table 3.3's dead zone;
 3. **no IK**: neither the grasp nor its pre-grasp (10 cm back along the approach) solves with
    the damped-least-squares IK, from the tuck-arms seed, library seeds near the target, the
-   last solution found, the untucked seed and random seeds.  A failure whose roll is in the dead zone (no margin) is reported as
-   ``"w1_dead_zone"`` too;
+   untucked seed, the solution of the last grasp solved before it and random seeds; the descents
+   of all grasps run together (:mod:`graspkit.robot.reach_ik`).  A failure whose roll is in the
+   dead zone (no margin) is reported as ``"w1_dead_zone"`` too;
 4. **self-collision**: every IK solution found collides (Pinocchio + coal, SRDF pairs removed).
 
 The kept grasps keep their order; the rejected ones carry ``meta["reject_reason"]`` (one of
@@ -40,9 +41,10 @@ from ..grasp import Grasps
 from ..transforms import check_pose
 from .baxter import BaxterArm, check_arm, default_mount, load_arm
 from .comfort import comfort_score
-from .ik import IKParams, _dls, pregrasp_pose, seed_order
+from .ik import IKParams, _dls, pregrasp_pose
 from .limits import DEFAULT_LIMITS, WristLimits, w1_in_dead_zone
 from .dial import tool_roll
+from .reach_ik import solve_grasps
 
 __all__ = ["REJECT_REASONS", "ReachParams", "workspace_mask", "dead_zone_mask", "filter_reachable", "reach_report"]
 
@@ -73,6 +75,8 @@ class ReachParams:
         Box (m, base frame) the tool centre must lie in: x from behind the torso to the front.
     reach_slack : float
         Added to the link-length bound of the arm's reach (m).
+    stored_seeds : bool
+        Try the nearest solution of the shipped library (:mod:`graspkit.robot.seedlib`) first.
     max_solutions : int
         How many distinct IK solutions to try against self-collision before giving up.
     limits : WristLimits
@@ -91,6 +95,7 @@ class ReachParams:
     dead_zone_max_tilt_deg: float = 30.0
     workspace_box: tuple = ((-0.20, 1.50), (-1.50, 1.50), (-1.00, 1.20))
     reach_slack: float = 0.0
+    stored_seeds: bool = True
     max_solutions: int = 3
     limits: WristLimits = DEFAULT_LIMITS
 
@@ -355,20 +360,17 @@ def filter_reachable(
             reason[deep] = "w1_dead_zone"
             detail[deep] = "requested roll deep inside the W1 dead zone (pre-check)"
             todo &= ~deep
-        last_ok: np.ndarray | None = None
-        for i in np.flatnonzero(todo):  # the IK is per grasp (one C++ descent each)
-            seeds = seed_order(a, T[i], p.ik, gen, [] if last_ok is None else [last_ok])
-            status, sol, why = _solve_one(a, T[i], seeds, p)
-            if status == 0:
-                qs[i], qpre[i] = sol
-                last_ok = sol[0]
-            elif status == 1:
+        idx = np.flatnonzero(todo)
+        status, q_sol, q_pre, why = solve_grasps(a, T[idx], p, gen)  # every grasp's descents together
+        qs[idx], qpre[idx] = q_sol, q_pre
+        for i, st, w in zip(idx, status, why):
+            if st == 1:
                 dz = bool(rho_dead[i])
                 reason[i] = "w1_dead_zone" if dz else "no_ik"
-                detail[i] = why + ("; roll in the W1 dead zone" if dz else "")
-            else:
+                detail[i] = w + ("; roll in the W1 dead zone" if dz else "")
+            elif st == 2:
                 reason[i] = "self_collision"
-                detail[i] = why
+                detail[i] = w
 
     ok = reason == ""
     src = np.arange(n)
