@@ -24,8 +24,8 @@ from __future__ import annotations
 
 import functools
 import importlib
-import importlib.metadata
 import os
+import sys
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -273,6 +273,16 @@ def baxter_description_paths() -> tuple[Path, Path, Path]:
     MissingDependencyError
         When example-robot-data is not installed or ships no Baxter.
     """
+    # The wheel's files sit under ``cmeel.prefix`` in a site directory: a few stat calls find them
+    # without reading the installed distributions' file lists (importlib.metadata, 20-40 ms).
+    tail = Path("cmeel.prefix", "share", "example-robot-data", "robots", "baxter_description", "urdf", "baxter.urdf")
+    for entry in sys.path:
+        urdf = Path(entry or ".") / tail
+        srdf = urdf.parents[1] / "srdf" / "baxter_manipulation.srdf"
+        if urdf.is_file() and srdf.is_file():
+            return urdf, srdf, urdf.parents[4]
+    import importlib.metadata
+
     candidates: list[Path] = []
     try:
         for f in importlib.metadata.files("example-robot-data") or ():
@@ -439,12 +449,9 @@ class BaxterArm:
         their tool poses) is built on first use.  Distance = position error (m) + 0.3 m x the
         rotation error (rad, chordal).
         """
-        if self._library is None:
-            rng = np.random.default_rng(0)
-            qs = self.lower + (self.upper - self.lower) * rng.random((2048, self.model.nq))
-            poses = self.fk_batch(qs)
-            self._library = (qs, poses[:, :3, 3].copy(), poses[:, :3, :3].reshape(-1, 9).copy())
-        qs, pos, rot = self._library
+        from .ik_batch import seed_library
+
+        qs, pos, rot = seed_library(self)
         T = np.asarray(target, dtype=np.float64)
         d = pos - T[:3, 3]
         dp = np.sqrt(np.einsum("ij,ij->i", d, d))
