@@ -163,11 +163,13 @@ def seed_order(arm: BaxterArm, target: np.ndarray, p: IKParams, rng: Any,
 
 
 def _dls(arm: BaxterArm, target: Any, q0: np.ndarray, p: IKParams, lower: np.ndarray, upper: np.ndarray,
-         ) -> tuple[np.ndarray, float, float, int]:
+         *, start_iter: int = 1, best: float = np.inf, best_it: int = 0) -> tuple[np.ndarray, float, float, int]:
     """One DLS descent from ``q0``; returns (q, pos_err, rot_err, iterations).
 
     The loop body is a handful of Pinocchio C++ calls and a 6x6 Cholesky solve (LAPACK
-    ``dposv``); Python overhead is kept to a few microseconds per iteration.
+    ``dposv``); Python overhead is kept to a few microseconds per iteration.  ``start_iter``,
+    ``best`` and ``best_it`` continue a descent that :func:`~graspkit.robot.ik_batch.dls_batch`
+    began (iteration number, best error so far and where it was reached).
     """
     import pinocchio as pin
 
@@ -176,11 +178,9 @@ def _dls(arm: BaxterArm, target: Any, q0: np.ndarray, p: IKParams, lower: np.nda
     lam2_eye = (p.damping ** 2) * np.eye(6)
     lo_edge, hi_edge = lower + 1e-9, upper - 1e-9
     pos_tol2, rot_tol2 = p.pos_tol ** 2, p.rot_tol ** 2
-    best = np.inf
-    best_it = 0
     it = 0
     pe2 = re2 = np.inf
-    for it in range(1, p.max_iter + 1):
+    for it in range(start_iter, p.max_iter + 1):
         pin.computeJointJacobians(model, data, q)  # also the forward kinematics
         iMd = pin.updateFramePlacement(model, data, fid).actInv(target)
         err = pin.log6(iMd).vector  # body twist from the tool to the target, (v, w)

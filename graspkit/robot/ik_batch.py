@@ -165,7 +165,13 @@ def log6_batch(tool_rot: np.ndarray, tool_pos: np.ndarray, target_rot: np.ndarra
     return np.concatenate([v, w], axis=1)
 
 
-def dls_batch(chain: Chain, targets: np.ndarray, q0: np.ndarray, p: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+#: With this many descents left (or fewer), the rest run one by one with Pinocchio
+#: (:func:`~graspkit.robot.ik._dls`): an array step costs its fixed overhead however few remain.
+TAIL = 4
+
+
+def dls_batch(chain: Chain, targets: np.ndarray, q0: np.ndarray, p: Any, arm: BaxterArm | None = None
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Run ``B`` damped-least-squares descents together.
 
     Parameters
@@ -177,6 +183,8 @@ def dls_batch(chain: Chain, targets: np.ndarray, q0: np.ndarray, p: Any) -> tupl
         Start configurations (rad); clamped to the limits first.
     p : IKParams
         ``max_iter``, ``pos_tol``, ``rot_tol``, ``damping``, ``max_step``, ``stall_iter``.
+    arm : BaxterArm, optional
+        The arm of ``chain``: the last :data:`TAIL` descents finish with Pinocchio.
 
     Returns
     -------
@@ -203,6 +211,10 @@ def dls_batch(chain: Chain, targets: np.ndarray, q0: np.ndarray, p: Any) -> tupl
     best = np.full(B, np.inf)
     best_it = np.zeros(B, dtype=np.int64)
     for it in range(1, p.max_iter + 1):
+        if arm is not None and len(act) <= TAIL:
+            _finish(arm, targets, act, qa, it, best, best_it, p, q, conv, iters)
+            act = act[:0]
+            break
         axes, origins, tR, tp = chain_fk(chain, qa)
         err = log6_batch(tR, tp, tgt_R[act], tgt_p[act])
         pe2 = np.einsum("ij,ij->i", err[:, :3], err[:, :3])
@@ -243,6 +255,19 @@ def dls_batch(chain: Chain, targets: np.ndarray, q0: np.ndarray, p: Any) -> tupl
         q[act] = qa
         iters[act] = p.max_iter
     return q, conv, iters
+
+
+def _finish(arm: BaxterArm, targets: np.ndarray, act: np.ndarray, qa: np.ndarray, it: int, best: np.ndarray,
+            best_it: np.ndarray, p: Any, q: np.ndarray, conv: np.ndarray, iters: np.ndarray) -> None:
+    """Continue the descents ``act`` from iteration ``it`` one by one with Pinocchio."""
+    import pinocchio as pin
+
+    from .ik import _dls
+
+    for j, b in enumerate(act):
+        qb, pe, re, n = _dls(arm, pin.SE3(targets[b]), qa[j], p, arm.lower, arm.upper, start_iter=it,
+                             best=float(best[b]), best_it=int(best_it[b]))
+        q[b], conv[b], iters[b] = qb, pe < p.pos_tol and re < p.rot_tol, n
 
 
 def seed_library(arm: BaxterArm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

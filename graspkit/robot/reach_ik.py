@@ -30,17 +30,18 @@ from .seedlib import nearest_stored
 __all__ = ["solve_grasps"]
 
 
-def _descend(chain: Any, targets: np.ndarray, seeds: np.ndarray, ik: IKParams,
+def _descend(a: BaxterArm, targets: np.ndarray, seeds: np.ndarray, ik: IKParams,
              pre_targets: np.ndarray | None, pre_ik: IKParams) -> tuple[np.ndarray, ...]:
     """Grasp descents from ``seeds (n, s, 7)`` and pre-grasp descents from each converged solution."""
+    chain = chain_of(a)
     n, s = seeds.shape[:2]
     flat_T = np.repeat(targets, s, axis=0)
-    q, conv, _ = dls_batch(chain, flat_T, seeds.reshape(-1, seeds.shape[2]), ik)
+    q, conv, _ = dls_batch(chain, flat_T, seeds.reshape(-1, seeds.shape[2]), ik, a)
     q_pre = q.copy()
     conv_pre = conv.copy()
     if pre_targets is not None:
         k = np.flatnonzero(conv)
-        qp, cp, _ = dls_batch(chain, np.repeat(pre_targets, s, axis=0)[k], q[k], pre_ik)
+        qp, cp, _ = dls_batch(chain, np.repeat(pre_targets, s, axis=0)[k], q[k], pre_ik, a)
         q_pre[k], conv_pre[k] = qp, cp
     shape = (n, s)
     return q.reshape(n, s, -1), conv.reshape(shape), q_pre.reshape(n, s, -1), conv_pre.reshape(shape)
@@ -105,7 +106,6 @@ def solve_grasps(a: BaxterArm, T: np.ndarray, p: Any, gen: np.random.Generator
     """
     ik = p.ik
     n = len(T)
-    chain = chain_of(a)
     pre_ik = IKParams(**{**ik.__dict__, "max_iter": max(ik.max_iter // 2, 10)})
     pre_T = pregrasp_pose(T, ik.pregrasp_distance) if p.check_pregrasp else None
     status = np.ones(n, dtype=np.int64)
@@ -116,7 +116,7 @@ def solve_grasps(a: BaxterArm, T: np.ndarray, p: Any, gen: np.random.Generator
         return status, q_out, qpre_out, []
 
     def stage(rows: np.ndarray, seeds: np.ndarray) -> None:
-        res = _descend(chain, T[rows], seeds, ik, None if pre_T is None else pre_T[rows], pre_ik)
+        res = _descend(a, T[rows], seeds, ik, None if pre_T is None else pre_T[rows], pre_ik)
         for j, i in enumerate(rows):  # per grasp: its solutions in seed order, the collision tests
             sol = _walk(a, walks[i], res[0][j], res[1][j], res[2][j], res[3][j], p.check_pregrasp,
                         p.check_collision, p.max_solutions)

@@ -74,6 +74,17 @@ def test_dls_batch_reproduces_the_pinocchio_descent(arm) -> None:
     np.testing.assert_allclose(done[:, :3, 3], targets[conv][:, :3, 3], atol=2e-3)
 
 
+def test_dls_batch_tail_with_pinocchio_gives_the_same_descents(arm) -> None:
+    p = IKParams()
+    q0 = _random_q(arm, 30, 6)
+    targets = arm.fk_batch(_random_q(arm, 30, 7))
+    q_np, conv_np, it_np = dls_batch(chain_of(arm), targets, q0, p)
+    q_tail, conv_tail, it_tail = dls_batch(chain_of(arm), targets, q0, p, arm)
+    np.testing.assert_array_equal(conv_np, conv_tail)
+    np.testing.assert_array_equal(it_np, it_tail)
+    np.testing.assert_allclose(q_tail[conv_tail], q_np[conv_np], atol=1e-9)
+
+
 def test_nearest_seeds_batch_matches_the_per_target_lookup(arm) -> None:
     targets = arm.fk_batch(_random_q(arm, 6, 5))
     batch = nearest_seeds_batch(arm, targets, 3)
