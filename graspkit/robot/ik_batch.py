@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import ModelFileError
 from .baxter import BaxterArm
 
 __all__ = ["Chain", "chain_of", "chain_fk", "chain_jacobian", "log6_batch", "dls_batch", "seed_library",
@@ -60,11 +61,12 @@ def chain_of(arm: BaxterArm) -> Chain:
         kinds = {m.joints[j].shortname() for j in range(1, m.njoints)}
         parents = list(m.parents)[1:]
         if kinds != {"JointModelRZ"} or parents != list(range(m.njoints - 1)):
-            raise TypeError(f"the batched IK needs a serial chain of z revolute joints, got {sorted(kinds)}")
+            raise ModelFileError(f"the batched IK needs a serial chain of z revolute joints, got {sorted(kinds)}")
         P = np.array([m.jointPlacements[j].homogeneous for j in range(1, m.njoints)])
         frame = m.frames[arm.tool_frame]
         if frame.parentJoint != m.njoints - 1:
-            raise TypeError("the tool frame must hang on the last joint")
+            raise ModelFileError(f"the tool frame must hang on the last joint ({m.njoints - 1}), "
+                                 f"got joint {frame.parentJoint}")
         F = np.array(frame.placement.homogeneous)
         chain = Chain(P[:, :3, :3].copy(), P[:, :3, 3].copy(), F[:3, :3].copy(), F[:3, 3].copy(),
                       np.array(arm.lower, dtype=np.float64), np.array(arm.upper, dtype=np.float64))

@@ -6,9 +6,10 @@ target, the untucked posture, then the solution of the last grasp solved before 
 seeds.  A seed counts when its descent converges, its solution is new (no joint 0.01 rad away from
 one already found for this grasp), the pre-grasp converges from it, and, with collision checks,
 neither configuration self-collides; after ``max_solutions`` colliding solutions the grasp is a
-self-collision.  The descents of a stage run together (:func:`~graspkit.robot.ik_batch.dls_batch`):
-first the stored solution of every grasp, then the fixed seeds of the grasps still open, then the pre-grasps of the converged ones, then, for the
-grasps still open, the last solution and the random seeds (drawn from ``rng`` in grasp order).
+self-collision.  The descents of a stage run together (:func:`~graspkit.robot.ik_batch.dls_batch`),
+each stage followed by the pre-grasps of its converged descents: first the stored solution of
+every grasp, then the fixed seeds of the grasps still open, then the last solution and the random
+seeds (drawn from ``rng`` in grasp order) of those still open.
 Only the self-collision tests (Pinocchio and coal) run one configuration at a time.
 
 References
