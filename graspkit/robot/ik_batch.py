@@ -279,10 +279,13 @@ def seed_library(arm: BaxterArm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     arm (about a millisecond with :func:`chain_fk`) and kept on it.
     """
     if arm._library is None:
-        chain = chain_of(arm)
         rng = np.random.default_rng(0)
         qs = arm.lower + (arm.upper - arm.lower) * rng.random((2048, len(arm.lower)))
-        _, _, R, pos = chain_fk(chain, qs)
+        try:
+            _, _, R, pos = chain_fk(chain_of(arm), qs)
+        except ModelFileError:  # another arm's chain (the UR's y joints): Pinocchio's FK, one by one
+            T = arm.fk_batch(qs)
+            R, pos = T[:, :3, :3], T[:, :3, 3].copy()
         arm._library = (qs, pos, R.reshape(-1, 9))
     return arm._library
 
