@@ -21,7 +21,6 @@ from dataclasses import dataclass, field
 from typing import Any, Iterator, Sequence
 
 import numpy as np
-from scipy.linalg.lapack import dposv
 
 from ..errors import InvalidParameterError
 from ..transforms import check_pose
@@ -172,6 +171,7 @@ def _dls(arm: BaxterArm, target: Any, q0: np.ndarray, p: IKParams, lower: np.nda
     began (iteration number, best error so far and where it was reached).
     """
     import pinocchio as pin
+    from scipy.linalg.lapack import dposv  # here, not at import: the robot needs no SciPy otherwise
 
     model, data, fid = arm.model, arm.data, arm.tool_frame
     q = np.minimum(np.maximum(q0, lower), upper)
