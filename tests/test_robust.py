@@ -10,6 +10,7 @@ from graspkit.robust import (RobustParams, estimate_mass, p_success, perturbatio
                              soft_pinch_success)
 from graspkit.transforms import pose_from_rt
 
+TIGHT = 1.0 - RobustParams().porous_share  # every suction p_success carries the chance of a porous surface
 DOWN = np.array([[1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]])  # top-down: z = -z_world
 
 
@@ -54,7 +55,7 @@ def test_suction_p_success_in_unit_interval_and_monotone_in_imprecision():
     ps = np.array([p_success(poses, pts, VACUUM, imprecision=imp, samples=32, rng=3)["p_success"] for imp in levels])
     assert ((ps >= 0) & (ps <= 1)).all()
     assert (np.diff(ps, axis=0) <= 1e-12).all(), ps
-    assert ps[0, 0] == 1.0 and ps[-1, 0] < 0.7 and ps[-1, 1] < ps[0, 1]
+    assert ps[0, 0] == pytest.approx(TIGHT, abs=1e-4) and ps[-1, 0] < 0.7 * TIGHT and ps[-1, 1] < ps[0, 1]
 
 
 def test_suction_centre_of_large_face_beats_edge_of_small_face():
@@ -63,7 +64,9 @@ def test_suction_centre_of_large_face_beats_edge_of_small_face():
     small = top_face(rng, 0.04, 0.04, 0.05)
     p_large = p_success(down_at(0.0, 0.0, 0.05)[None], large, VACUUM, rng=0)
     p_edge = p_success(down_at(0.014, 0.0, 0.05)[None], small, VACUUM, rng=0)
-    assert p_large["p_success"][0] > 0.95
+    assert p_large["p_success"][0] > 0.7 * TIGHT  # the mass prior's tail: it may be heavier than it looks
+    known = p_success(down_at(0.0, 0.0, 0.05)[None], large, VACUUM, rng=0, mass=0.3)["p_success"][0]
+    assert known > 0.95 * TIGHT
     assert p_edge["p_success"][0] < p_large["p_success"][0] - 0.3
     assert p_success(down_at(0.014, 0.0, 0.05)[None], small, VACUUM, imprecision=(0, 0))["p_success"][0] == 0.0
     assert p_edge["overhang"][0] > p_large["overhang"][0]
@@ -77,7 +80,7 @@ def test_heavy_item_cup_far_from_centre_of_mass_scores_lower():
     light = p_success(poses, pts, VACUUM, mass=0.1, rng=0)
     assert heavy["p_success"][1] < heavy["p_success"][0] - 0.3
     assert heavy["wrench_use"][1] > heavy["wrench_use"][0]
-    assert light["p_success"][1] > 0.9  # the same seal holds a light item: it is the lever arm, not the seal
+    assert light["p_success"][1] > 0.9 * TIGHT  # the same seal holds a light item: it is the lever arm, not the seal
 
 
 def test_estimated_mass_of_a_box_seen_from_above():

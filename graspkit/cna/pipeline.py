@@ -306,7 +306,7 @@ def run_cna(
     info["soft"] = bool(soft_on)
     pool = Grasps.from_poses(poses, score[order], widths, method=_METHOD, gripper=spec.name, meta=meta, info=info)
     grasps = finish_pool(pool, pts, spec, opts, up=up, rng=rng, max_grasps=p.centroid.max_grasps, soft=soft_on,
-                         floor_height=floor_h)
+                         floor_height=floor_h, segment=raw)
     lap("robust")
     return CNAResult(grasps, pts, fit, centroid, cand_all, nrm_all, ok_all, p, timing)
 

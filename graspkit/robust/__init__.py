@@ -40,12 +40,22 @@ from ..errors import InvalidParameterError
 from ..grasp import Grasps
 from ..grippers import GripperSpec, get_gripper
 from .fingers import parallel_success
-from .params import RobustParams, check_imprecision, check_up, estimate_mass, perturbations, support_level
+from .params import (RobustParams, check_imprecision, check_up, estimate_mass, perturbations,
+                     support_level)
 from .soft import SoftPinch, soft_pinch, soft_pinch_success
 from .suction import suction_success
 
 __all__ = ["RobustParams", "perturbations", "estimate_mass", "p_success", "rank_robust", "SoftPinch", "soft_pinch",
            "soft_pinch_success"]
+
+def soft_share(soft: bool | float) -> float:
+    """The chance that the item is soft, from ``soft`` (True = 1, False = 0, or a share in [0, 1])."""
+    if isinstance(soft, (bool, np.bool_)):
+        return float(soft)
+    if isinstance(soft, (int, float, np.integer, np.floating)) and np.isfinite(soft) and 0.0 <= soft <= 1.0:
+        return float(soft)
+    raise InvalidParameterError(f"soft must be True, False or a chance in [0, 1], got {soft!r}")
+
 
 def p_success(
     poses: Any,
@@ -60,7 +70,7 @@ def p_success(
     rng: None | int | np.random.Generator = None,
     up: Any = (0.0, 0.0, 1.0),
     mass: float | None = None,
-    soft: bool = False,
+    soft: bool | float = False,
     floor_height: float | None = None,
     params: RobustParams | None = None,
     sweep: SweepParams | None = None,
@@ -88,8 +98,10 @@ def p_success(
     up : (3,) float
     mass : float, optional
         Item mass (kg); default from the segment (:func:`estimate_mass`).
-    soft : bool
-        Two fingers on a soft item: the pinch model instead of the rigid antipodal one.
+    soft : bool or float
+        Two fingers: the chance that the item is soft.  True (1): the pinch model alone; False (0):
+        the rigid antipodal model alone; in between, the per-pose success is
+        ``soft * pinch + (1 - soft) * antipodal`` (an item of unknown material).
     floor_height : float, optional
         Support height along ``up`` (soft items and the mass estimate).
     params : RobustParams, optional
@@ -110,6 +122,7 @@ def p_success(
     P, half_w = half_openings(poses, g, widths)
     if mass is not None and (not np.isfinite(mass) or mass <= 0):
         raise InvalidParameterError(f"mass must be a finite mass > 0 kg, got {mass!r}")
+    share = soft_share(soft)
     dp, dR = perturbations(imprecision, samples, rng)
     M = len(P)
     if M == 0:
@@ -118,15 +131,19 @@ def p_success(
         seg = voxel_downsample(pts, p.voxel) if len(pts) > 1 else pts
         if g.is_suction:
             m, com = estimate_mass(pts, up=u, floor_height=floor_height, params=p)
-            out = suction_success(P, ObstacleIndex(seg, 0.01), g, u, float(mass) if mass else m, com, dp, dR, p)
-        elif soft:
-            out = {"success": soft_pinch_success(P, seg, g, dp=dp, dR=dR, up=u, widths=2 * half_w,
-                                                 floor_height=support_level(pts, u, floor_height), params=p)}
+            out = suction_success(P, ObstacleIndex(seg, 0.01), g, u, float(mass) if mass else m, com, dp, dR, p,
+                                  spread=0.0 if mass else p.density_log_sd)
         else:
-            obs = None
-            if obstacles is not None:
-                obs = obstacles if isinstance(obstacles, ObstacleIndex) else ObstacleIndex(obstacles, sw.cell)
-            out = parallel_success(P, half_w, ObstacleIndex(seg, sw.cell), obs, g, dp, dR, p, sw, walls)
+            out = {}
+            if share < 1.0:
+                obs = None
+                if obstacles is not None:
+                    obs = obstacles if isinstance(obstacles, ObstacleIndex) else ObstacleIndex(obstacles, sw.cell)
+                out = parallel_success(P, half_w, ObstacleIndex(seg, sw.cell), obs, g, dp, dR, p, sw, walls)
+            if share > 0.0:  # the pinch model, weighted by the chance that the item is soft
+                pinch = soft_pinch_success(P, seg, g, dp=dp, dR=dR, up=u, widths=2 * half_w,
+                                           floor_height=support_level(pts, u, floor_height), params=p)
+                out["success"] = share * pinch + (1.0 - share) * out["success"] if out else pinch
     res = {"p_success": np.clip(out["success"].mean(axis=1), 0.0, 1.0)}
     for k, v in out.items():
         if k != "success":  # the mean of each factor over the poses where it is defined (NaN where none is)
@@ -148,7 +165,7 @@ def rank_robust(
     rng: None | int | np.random.Generator = None,
     up: Any = (0.0, 0.0, 1.0),
     mass: float | None = None,
-    soft: bool = False,
+    soft: bool | float = False,
     rank: str = "robust",
     floor_height: float | None = None,
     params: RobustParams | None = None,
@@ -195,7 +212,7 @@ def rank_robust(
         return grasps.with_meta(p_success=np.zeros(0))
     widths = None if g.is_suction else np.where(np.isfinite(grasps.widths), np.minimum(grasps.widths, g.max_opening),
                                                 g.max_opening)
-    nominal = sw if not (soft and not g.is_suction) else SweepParams(
+    nominal = sw if not (soft_share(soft) > 0 and not g.is_suction) else SweepParams(
         approach_distance=sw.approach_distance, margin=min(sw.margin, p.floor_clearance),
         contact_tolerance=sw.contact_tolerance, tip_tolerance=sw.tip_tolerance, cell=sw.cell, wall_step=sw.wall_step)
     obs = None

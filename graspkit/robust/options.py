@@ -17,9 +17,9 @@ from ..collision import ObstacleIndex, SweepParams
 from ..errors import InvalidParameterError
 from ..grasp import Grasps
 from ..grippers import GripperSpec
-from .params import check_imprecision
+from .params import RobustParams, check_imprecision
 
-__all__ = ["POOL_SIZE", "RobustOptions", "robust_options", "finish_pool"]
+__all__ = ["POOL_SIZE", "RobustOptions", "robust_options", "finish_pool", "soft_chance"]
 
 #: Most candidates a planner passes to :func:`graspkit.robust.rank_robust` in one call.
 POOL_SIZE = 200
@@ -81,9 +81,35 @@ def robust_options(obstacles: Any = None, imprecision: Any = (0.01, 2.0), rank: 
     return RobustOptions(obstacles, imprecision, rank, mass, soft)
 
 
+def soft_chance(points: Any, up: Any = (0.0, 0.0, 1.0), params: RobustParams | None = None) -> float:
+    """Chance that an unnamed item is soft: the catalog's share, or more where the segment looks soft.
+
+    ``max(params.soft_share, softness(points))``: the share of deformable items among the catalog
+    items (0.25) when geometry says nothing, raised by the geometric softness score
+    (:func:`graspkit.robust.softness.softness`: rough, off-plane or holed surfaces).
+
+    Parameters
+    ----------
+    points : (N, 3) float
+        The item's segment (m).
+    up : (3,) float
+
+    Returns
+    -------
+    float
+        In ``[soft_share, 1]``.
+    """
+    from .softness import softness
+
+    p = params or RobustParams()
+    pts = np.asarray(points, dtype=np.float64)
+    geo = softness(pts, up=up)[0] if len(pts) >= 10 else 0.0
+    return float(max(p.soft_share, geo))
+
+
 def finish_pool(pool: Grasps, points: Any, gripper: GripperSpec, options: RobustOptions, *, up: Any,
                 rng: None | int | np.random.Generator, max_grasps: int, soft: bool = False,
-                floor_height: float | None = None) -> Grasps:
+                floor_height: float | None = None, segment: Any = None) -> Grasps:
     """Rank a planner's candidate pool by ``p_success`` and keep its ``max_grasps`` best.
 
     Parameters
@@ -100,9 +126,14 @@ def finish_pool(pool: Grasps, points: Any, gripper: GripperSpec, options: Robust
     max_grasps : int
         Longest list returned.
     soft : bool
-        The pinch model for a soft item.
+        The planner placed pinches for a soft item.  With ``options.soft`` None (the caller did not
+        say) they are judged as soft with the chance :func:`soft_chance` and as rigid antipodal
+        grasps otherwise; with ``options.soft`` True, as soft.
     floor_height : float, optional
         Support height along ``up``.
+    segment : (N, 3) float, optional
+        The item's segment as observed (before the planner's downsampling), for the softness
+        score; default ``points``.
 
     Returns
     -------
@@ -115,8 +146,11 @@ def finish_pool(pool: Grasps, points: Any, gripper: GripperSpec, options: Robust
     head = pool.take(np.arange(min(len(pool), POOL_SIZE))) if len(pool) > POOL_SIZE else pool
     head.info = dict(pool.info)
     n = len(head)
+    share: float = bool(soft)
+    if soft and options.soft is None:  # pinches the caller did not ask for: the item may well be rigid
+        share = soft_chance(points if segment is None else segment, up)
     out = rank_robust(head, points, gripper, obstacles=options.obstacles, imprecision=options.imprecision, rng=rng,
-                      up=up, mass=options.mass, soft=soft, rank=options.rank, floor_height=floor_height)
+                      up=up, mass=options.mass, soft=share, rank=options.rank, floor_height=floor_height)
     info = dict(out.info)
     if len(out) > max_grasps:
         out = out.take(np.arange(max_grasps))

@@ -16,9 +16,9 @@ from scipy.spatial import ConvexHull, QhullError
 from ..cloud.types import PointsLike, as_points
 from .._validate import as_rng, check_up
 from ..errors import InvalidParameterError
-from ..transforms import matrix_from_axis_angle
+from ..transforms import matrix_from_axis_angle, orthonormal_axis
 
-__all__ = ["RobustParams", "perturbations", "estimate_mass", "check_imprecision", "support_level"]
+__all__ = ["RobustParams", "perturbations", "estimate_mass", "check_imprecision", "support_level", "TopMap"]
 
 
 @dataclass(frozen=True)
@@ -51,6 +51,20 @@ class RobustParams:
     density : float
         Item density when no ``mass`` is given (kg/m^3): 250, the median over the 40 ARC'17 catalog
         items of official weight over convex-hull volume (command in docs/robust.md).
+    density_log_sd : float
+        Spread of the density prior: the standard deviation of its natural log, 1.0, that of the same
+        40 catalog items (official weight over convex-hull volume; quartiles 101 and 450 kg/m^3).
+        Without ``mass``, the density is log-normal with median ``density`` and this spread, and
+        the suction wrench factor is the chance that the item is light enough for the seal.
+    soft_share : float
+        Chance that an unnamed item is soft when the caller does not say (``soft=None``): 0.25, the
+        share of deformable items among the 40 catalog items.  Geometry does not tell a cloth from
+        a book in a depth image (docs/robust.md), so a default pinch is judged as soft with this
+        chance and as a rigid antipodal grasp otherwise.
+    porous_share : float
+        Chance that an item's surface leaks air through (porous, mesh, fabric): 0.125, the share of
+        porous items among the 40 catalog items.  Depth shows no material, so every suction
+        ``p_success`` is multiplied by ``1 - porous_share``.
     max_mass : float
         Cap on the estimated mass (kg): 2.0 (assumption: twice the heaviest catalog item, 0.95 kg).
     min_mass : float
@@ -82,6 +96,9 @@ class RobustParams:
     lip_radii: int = 3
     height_cell: float = 0.004
     density: float = 250.0
+    density_log_sd: float = 1.0
+    soft_share: float = 0.25
+    porous_share: float = 0.125
     max_mass: float = 2.0
     min_mass: float = 0.02
     finger_friction: float = 0.35
@@ -96,7 +113,9 @@ class RobustParams:
         for name, lo, hi in (("vacuum_pressure_pa", 1e3, 101325.0), ("cup_friction", 0.0, 3.0),
                              ("lift_accel", 0.0, 20.0), ("safety_factor", 1.0, 10.0),
                              ("seal_tolerance", 1e-4, 0.02), ("max_seal_tilt_deg", 1.0, 89.0),
-                             ("height_cell", 1e-3, 0.02), ("density", 1.0, 2e4), ("max_mass", 1e-3, 100.0),
+                             ("height_cell", 1e-3, 0.02), ("density", 1.0, 2e4), ("density_log_sd", 0.0, 3.0),
+                             ("soft_share", 0.0, 1.0), ("porous_share", 0.0, 1.0),
+                             ("max_mass", 1e-3, 100.0),
                              ("min_mass", 1e-4, 100.0), ("finger_friction", 0.01, 3.0), ("pad_depth", 1e-4, 0.02),
                              ("contact_depth", 1e-3, 0.5), ("soft_reach", 0.0, 0.05),
                              ("floor_clearance", 0.0, 0.05), ("voxel", 1e-3, 0.02)):
@@ -156,6 +175,31 @@ def perturbations(imprecision: Any = (0.01, 2.0), samples: int = 16, rng: None |
     return dp, matrix_from_axis_angle(axis, angle)
 
 
+class TopMap:
+    """The item's highest point per cell of a grid perpendicular to ``up``."""
+
+    def __init__(self, pts: np.ndarray, up: np.ndarray, cell: float) -> None:
+        self.up, self.cell = up, cell
+        self.e1 = orthonormal_axis(up)
+        self.e2 = np.cross(up, self.e1)
+        uv = np.stack([pts @ self.e1, pts @ self.e2], axis=-1)
+        self.lo = uv.min(axis=0) - cell
+        ij = np.floor((uv - self.lo) / cell).astype(np.intp)
+        self.shape = tuple(int(v) for v in ij.max(axis=0) + 2)
+        top = np.full(self.shape[0] * self.shape[1], -np.inf)
+        np.maximum.at(top, ij[:, 0] * self.shape[1] + ij[:, 1], pts @ up)
+        self.top = np.where(np.isfinite(top), top, np.nan).reshape(self.shape)
+
+    def lookup(self, uv: np.ndarray) -> np.ndarray:
+        ij = np.floor((uv - self.lo) / self.cell).astype(np.intp)
+        ok = (ij[..., 0] >= 0) & (ij[..., 0] < self.shape[0]) & (ij[..., 1] >= 0) & (ij[..., 1] < self.shape[1])
+        v = self.top[np.clip(ij[..., 0], 0, self.shape[0] - 1), np.clip(ij[..., 1], 0, self.shape[1] - 1)]
+        return np.where(ok, v, np.nan)
+
+    def uv(self, pts: np.ndarray) -> np.ndarray:
+        return np.stack([pts @ self.e1, pts @ self.e2], axis=-1)
+
+
 def support_level(pts: np.ndarray, up: np.ndarray, floor_height: float | None) -> float:
     """Height (along ``up``) of the support under the segment: given, or its lowest points."""
     return float(np.percentile(pts @ up, 1.0)) if floor_height is None else float(floor_height)
@@ -166,8 +210,12 @@ def estimate_mass(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), floor_height
     """Mass and centre of mass of an item from its observed segment.
 
     The visible surface is extruded down to the support along ``-up`` (a camera sees an item's top
-    and sides, not what is under it); the hull of that solid times ``params.density``, clipped to
-    ``[min_mass, max_mass]``, is the mass, and the hull's centroid the centre of mass.
+    and sides, not what is under it).  The mass is the convex hull of that solid times
+    ``params.density`` (the density is defined on convex-hull volumes), clipped to
+    ``[min_mass, max_mass]``.  The centre of mass is that of the columns under the item's top map
+    (5 mm cells, each from the support up to its highest point): unlike the hull's centroid it is not
+    pulled towards a few stray points at the segment's border (mixed pixels at a tall item's edge),
+    which the hull fills with volume.
 
     Returns
     -------
@@ -180,6 +228,15 @@ def estimate_mass(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), floor_height
     pts = as_points(points, name="points", min_points=1)
     u = check_up(up)
     base = support_level(pts, u, floor_height)
+    top = TopMap(pts, u, max(p.voxel, 0.005))
+    ci, cj = np.nonzero(np.isfinite(top.top))
+    h = np.maximum(top.top[ci, cj] - base, 0.0)
+    if h.sum() > 0:
+        uv = top.lo + (np.stack([ci, cj], axis=-1) + 0.5) * top.cell
+        w = h / h.sum()
+        com = (w @ uv) @ np.stack([top.e1, top.e2]) + (base + 0.5 * (w @ h)) * u
+    else:
+        com = pts.mean(axis=0)
     if len(pts) > 2000:
         pts = pts[np.linspace(0, len(pts) - 1, 2000).astype(np.intp)]
     foot = pts - ((pts @ u) - base)[:, None] * u
@@ -187,12 +244,5 @@ def estimate_mass(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), floor_height
     try:
         hull = ConvexHull(solid)
     except (QhullError, ValueError):
-        return p.min_mass, pts.mean(axis=0)
-    tri = solid[hull.simplices]  # (F, 3, 3)
-    o = solid.mean(axis=0)
-    vol = np.abs(np.einsum("fi,fi->f", tri[:, 0] - o, np.cross(tri[:, 1] - o, tri[:, 2] - o))) / 6.0
-    total = float(vol.sum())
-    com = (vol[:, None] * (tri.sum(axis=1) + o) / 4.0).sum(axis=0) / total if total > 0 else pts.mean(axis=0)
-    return float(np.clip(total * p.density, p.min_mass, p.max_mass)), com
-
-
+        return p.min_mass, com
+    return float(np.clip(hull.volume * p.density, p.min_mass, p.max_mass)), com

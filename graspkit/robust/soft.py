@@ -17,7 +17,7 @@ from ..collision import half_openings
 from ..errors import InvalidParameterError
 from ..grippers import GripperSpec, get_gripper
 from .fingers import perturbed_poses
-from .params import RobustParams, check_up, perturbations, support_level
+from .params import RobustParams, TopMap, check_up, perturbations, support_level
 
 __all__ = ["SoftPinch", "soft_pinch", "soft_pinch_success"]
 
@@ -44,33 +44,6 @@ class SoftPinch:
     p_success: np.ndarray
     thickness: np.ndarray
     floor: float
-
-
-class _TopMap:
-    """The item's highest point per cell of a grid perpendicular to ``up``."""
-
-    def __init__(self, pts: np.ndarray, up: np.ndarray, cell: float) -> None:
-        from ..transforms import orthonormal_axis
-
-        self.up, self.cell = up, cell
-        self.e1 = orthonormal_axis(up)
-        self.e2 = np.cross(up, self.e1)
-        uv = np.stack([pts @ self.e1, pts @ self.e2], axis=-1)
-        self.lo = uv.min(axis=0) - cell
-        ij = np.floor((uv - self.lo) / cell).astype(np.intp)
-        self.shape = tuple(int(v) for v in ij.max(axis=0) + 2)
-        top = np.full(self.shape[0] * self.shape[1], -np.inf)
-        np.maximum.at(top, ij[:, 0] * self.shape[1] + ij[:, 1], pts @ up)
-        self.top = np.where(np.isfinite(top), top, np.nan).reshape(self.shape)
-
-    def lookup(self, uv: np.ndarray) -> np.ndarray:
-        ij = np.floor((uv - self.lo) / self.cell).astype(np.intp)
-        ok = (ij[..., 0] >= 0) & (ij[..., 0] < self.shape[0]) & (ij[..., 1] >= 0) & (ij[..., 1] < self.shape[1])
-        v = self.top[np.clip(ij[..., 0], 0, self.shape[0] - 1), np.clip(ij[..., 1], 0, self.shape[1] - 1)]
-        return np.where(ok, v, np.nan)
-
-    def uv(self, pts: np.ndarray) -> np.ndarray:
-        return np.stack([pts @ self.e1, pts @ self.e2], axis=-1)
 
 
 def _tip_offset(g: GripperSpec, half_w: np.ndarray | float) -> np.ndarray | float:
@@ -108,7 +81,7 @@ def soft_pinch_success(poses: np.ndarray, points: PointsLike, gripper: GripperSp
     pts = as_points(points, name="points", min_points=1)
     P, half_w = half_openings(poses, gripper, widths)
     floor = support_level(pts, u, floor_height)
-    top = _TopMap(pts, u, max(p.voxel, 0.005))
+    top = TopMap(pts, u, max(p.voxel, 0.005))
     M, K = len(P), len(dp)
     pert = perturbed_poses(P, dp, dR)
     xt = np.repeat(_tip_offset(gripper, half_w), K)
@@ -159,7 +132,7 @@ def soft_pinch(points: PointsLike, gripper: str | GripperSpec = "pincher", *, up
     pts = as_points(points, name="points", min_points=1)
     floor = support_level(pts, u, floor_height)
     dp, dR = perturbations(imprecision, samples, rng)
-    top = _TopMap(pts, u, max(p.voxel, 0.005))
+    top = TopMap(pts, u, max(p.voxel, 0.005))
     ci, cj = np.nonzero(np.isfinite(top.top))
     if len(ci) > max_spots:
         keep = np.linspace(0, len(ci) - 1, int(max_spots)).astype(np.intp)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.spatial import cKDTree
+from scipy.special import ndtr
 
 from ..collision import ObstacleIndex, frame_coordinates, local_pairs
 from ..grippers import GripperSpec
@@ -70,8 +71,14 @@ def _spacing(pts: np.ndarray, n: int = 1000, k: int = 6) -> float:
 
 
 def suction_success(poses: np.ndarray, index: ObstacleIndex, g: GripperSpec, up: np.ndarray, mass: float,
-                     com: np.ndarray, dp: np.ndarray, dR: np.ndarray, p: RobustParams) -> dict[str, np.ndarray]:
-    """Per-pose success ``(M, K)`` of suction grasps and its factors."""
+                    com: np.ndarray, dp: np.ndarray, dR: np.ndarray, p: RobustParams, *, spread: float = 0.0
+                    ) -> dict[str, np.ndarray]:
+    """Per-pose success ``(M, K)`` of suction grasps and its factors.
+
+    ``mass`` (kg) is the item's mass, or with ``spread > 0`` the median of a log-normal prior on it
+    (``spread`` the standard deviation of its log): the wrench factor is then the chance that the
+    mass stays below the seal's critical mass divided by the safety factor, so an off-centre
+    seal pays for the chance that the item is heavier than it looks."""
     M, K = len(poses), len(dp)
     ring, radii, dr = _lip_layout(g, p)
     J, I = ring.shape[:2]
@@ -118,25 +125,37 @@ def suction_success(poses: np.ndarray, index: ObstacleIndex, g: GripperSpec, up:
     c_loc = np.stack([b[..., 0], b[..., 1], coef[..., 0] * b[..., 0] + coef[..., 1] * b[..., 1] + coef[..., 2]], -1)
     c_seal = poses[:, None, :3, 3] + np.einsum("mij,mkj->mki", R, c_loc)
     n_in = np.einsum("mij,mkj->mki", R, nf)
-    W = -mass * (9.81 + p.lift_accel) * up
-    N = n_in @ W  # pull along the surface normal, away from the cup
-    shear = np.linalg.norm(W - N[..., None] * n_in, axis=-1)
-    mom = np.cross(com - c_seal, W)
-    tw = np.einsum("mki,mki->mk", mom, n_in)
-    peel = np.linalg.norm(mom - tw[..., None] * n_in, axis=-1)
-    pre = F - N
+    # the load of a unit mass: pull along the surface normal (away from the cup), shear, peel, twist
+    W1 = -(9.81 + p.lift_accel) * up
+    N1 = n_in @ W1
+    shear1 = np.linalg.norm(W1 - N1[..., None] * n_in, axis=-1)
+    mom1 = np.cross(com - c_seal, W1)
+    tw_s = np.einsum("mki,mki->mk", mom1, n_in)
+    peel1 = np.linalg.norm(mom1 - tw_s[..., None] * n_in, axis=-1)
+    tw1 = np.abs(tw_s)
+    # every load grows linearly with the mass m and every capacity falls with the preload F - N1 m, so
+    # each check holds below one critical mass: F / N1 (pull), F r / (2 peel1 + N1 r) (peel),
+    # mu F / (shear1 + mu N1) (shear), mu F r / (tw1 + mu N1 r) (twist)
+    mu, r = p.cup_friction, r_eff
     with np.errstate(divide="ignore", invalid="ignore"):
-        use = np.maximum.reduce([np.where(F > 0, N / F, np.inf),
-                                 np.where(pre > 0, peel / (0.5 * pre * r_eff), np.inf),
-                                 np.where(pre > 0, shear / (p.cup_friction * pre), np.inf),
-                                 np.where(pre > 0, np.abs(tw) / (p.cup_friction * pre * r_eff), np.inf)])
-    use = np.where(np.isnan(use), np.inf, use)
-    f_wrench = np.clip((1.0 - use) / (1.0 - 1.0 / p.safety_factor), 0.0, 1.0)
+        crit = np.minimum.reduce([np.where(N1 > 0, F / N1, np.inf),
+                                  F * r / np.maximum(2 * peel1 + N1 * r, 1e-300),
+                                  mu * F / np.maximum(shear1 + mu * N1, 1e-300),
+                                  mu * F * r / np.maximum(tw1 + mu * N1 * r, 1e-300)])
+    crit = np.where(F > 0, crit, 0.0)
+    use = mass / np.maximum(crit, 1e-300)  # load over capacity at the estimated mass
+    if spread > 0:  # the chance that the item is light enough: the log-normal mass prior's CDF
+        with np.errstate(divide="ignore"):
+            z = np.log(np.maximum(crit, 1e-300) / (p.safety_factor * mass)) / spread
+        f_wrench = ndtr(z)
+    else:  # a known mass: full credit up to 1 / safety_factor of the capacity, none at full use
+        f_wrench = np.clip((1.0 - use) / (1.0 - 1.0 / p.safety_factor), 0.0, 1.0)
     f_seal = np.clip(1.0 - (leaks - 1) / 2.0, 0.0, 1.0)  # one direction of missing data tolerated
     f_plan = np.clip(2.0 - 2.0 * rms / p.seal_tolerance, 0.0, 1.0)
     f_tilt = np.clip((p.max_seal_tilt_deg - tilt) / (0.2 * p.max_seal_tilt_deg), 0.0, 1.0)
     f_tilt = np.where(n_present >= 3, f_tilt, 0.0)
-    return {"success": f_seal * f_plan * f_tilt * f_wrench, "coverage": ok.mean(axis=(2, 3)),
+    tight = 1.0 - p.porous_share  # the surface holds a vacuum (material unseen)
+    return {"success": tight * f_seal * f_plan * f_tilt * f_wrench, "coverage": ok.mean(axis=(2, 3)),
             "overhang": 1.0 - present.mean(axis=2), "planarity": rms, "wrench_use": use}
 
 
