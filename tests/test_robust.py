@@ -229,3 +229,38 @@ def test_suction_height_maps_do_not_depend_on_the_index_cells():
     assert np.isfinite(ref).mean() > 0.5
     for cell in (0.005, 0.01, 0.02):
         np.testing.assert_array_equal(_height_maps(poses, ObstacleIndex(pts, cell), 0.0365, 0.004, 0.03), ref)
+
+
+def test_unknown_mass_pays_for_the_chance_of_a_heavy_item_off_the_centre_of_mass():
+    rng = np.random.default_rng(4)
+    pts = top_face(rng, 0.30, 0.06, 0.03)  # looks light: 0.54 l x 250 kg/m^3 = 0.14 kg
+    poses = np.stack([down_at(0.0, 0.0, 0.03), down_at(0.10, 0.0, 0.03)])
+    light = p_success(poses, pts, VACUUM, mass=0.14, rng=0)["p_success"]
+    prior = p_success(poses, pts, VACUUM, rng=0)["p_success"]
+    assert light[1] > 0.9 * TIGHT  # the estimate alone: both hold
+    assert prior[1] < prior[0] - 0.3  # the prior's heavy tail peels the far cup off
+    assert prior[0] <= light[0] + 1e-9
+
+
+def test_centre_of_mass_is_not_pulled_by_stray_border_points():
+    rng = np.random.default_rng(5)
+    pts = top_face(rng, 0.06, 0.06, 0.20, centre=(0.1, 0.0))  # a tall item
+    stray = np.c_[rng.uniform(0.13, 0.20, 60), rng.uniform(-0.03, 0.03, 60), rng.uniform(0.05, 0.15, 60)]
+    _, com = estimate_mass(np.concatenate([pts, stray]))
+    assert abs(com[0] - 0.1) < 0.01 and abs(com[1]) < 0.003  # the solid's hull centroid: 2.6 cm off
+
+
+def test_soft_share_mixes_the_pinch_and_the_rigid_models():
+    from graspkit.robust.options import soft_chance
+
+    rng = np.random.default_rng(6)
+    cloth = np.c_[rng.uniform(-0.1, 0.1, 8000), rng.uniform(-0.1, 0.1, 8000), rng.uniform(0.0, 0.012, 8000)]
+    poses = np.stack([down_at(0.0, 0.0, 0.004), down_at(0.03, 0.02, 0.006)])
+    soft = p_success(poses, cloth, PINCHER, soft=True, rng=1)["p_success"]
+    rigid = p_success(poses, cloth, PINCHER, soft=False, rng=1)["p_success"]
+    mixed = p_success(poses, cloth, PINCHER, soft=0.25, rng=1)["p_success"]
+    np.testing.assert_allclose(mixed, 0.25 * soft + 0.75 * rigid, atol=1e-12)
+    assert soft.max() > 0.5
+    with pytest.raises(InvalidParameterError, match="soft"):
+        p_success(poses, cloth, PINCHER, soft=1.5)
+    assert soft_chance(cloth) >= RobustParams().soft_share

@@ -11,7 +11,13 @@ per-pose success is a product of independent factors, each in [0, 1]:
 * **two fingers**: the swept open fingers and body clear the item's own points (outside the
   closing region) and the obstacles, there are contacts in the closing region, and both contact
   normals lie inside the friction cone;
-* **soft items** (two fingers): the fingertips end inside the material and above the support.
+* **soft items** (two fingers): the fingertips end inside the material and above the support;
+  with ``soft`` a chance in (0, 1) (an item of unknown material), the per-pose success is
+  ``soft * pinch + (1 - soft) * antipodal``.
+
+Without ``mass``, the suction wrench factor is the chance, under a log-normal density prior, that
+the item is lighter than the seal's critical mass over the safety factor; every suction success
+also carries the chance that the surface is not porous.
 
 Perturbations are drawn once per call and reused for every grasp: a translation in the cloud frame
 and a rotation about the tool centre point, Gaussian, with RMS magnitudes ``imprecision =
@@ -45,8 +51,8 @@ from .params import (RobustParams, check_imprecision, check_up, estimate_mass, p
 from .soft import SoftPinch, soft_pinch, soft_pinch_success
 from .suction import suction_success
 
-__all__ = ["RobustParams", "perturbations", "estimate_mass", "p_success", "rank_robust", "SoftPinch", "soft_pinch",
-           "soft_pinch_success"]
+__all__ = ["RobustParams", "perturbations", "estimate_mass", "p_success", "rank_robust", "soft_share", "SoftPinch",
+           "soft_pinch", "soft_pinch_success"]
 
 def soft_share(soft: bool | float) -> float:
     """The chance that the item is soft, from ``soft`` (True = 1, False = 0, or a share in [0, 1])."""

@@ -40,8 +40,8 @@ class RobustOptions:
     mass : float or None
         Item mass (kg); None estimates it from the segment.
     soft : bool or None
-        Pinch model for soft items; None lets the planner decide (True for CNA with a parallel
-        gripper, False elsewhere).
+        Pinch model for soft items; None lets the planner decide (CNA with a parallel gripper
+        pinches, judged as soft with the chance :func:`soft_chance`; the others grasp as rigid).
     """
 
     obstacles: Any = None
