@@ -34,7 +34,7 @@ from .grid import HeightGrids, height_grids
 from .params import HAFDetectParams, HAFGridParams, split_params
 from ..robust.options import POOL_SIZE, finish_pool, robust_options
 
-__all__ = ["plan_haf", "run_haf", "plot", "plot_haf", "load_model", "HAFGridParams", "HAFDetectParams", "HAFModel",
+__all__ = ["plan_haf", "run_haf", "spread_rolls", "plot", "plot_haf", "load_model", "HAFGridParams", "HAFDetectParams", "HAFModel",
            "HAFClassifier", "FeatureSet", "HeightGrids", "HAFResult", "height_grids", "MODEL_FILES"]
 
 #: The figure function with all options (``result=`` to draw a :class:`HAFResult`).
@@ -123,11 +123,53 @@ def run_haf(
         g = Grasps.empty(few, method="haf", gripper=spec.name, n_points=len(pts))
         return HAFResult(grids, np.zeros(grids.shape, bool), np.full(grids.shape, np.nan),
                          np.full(grids.shape, -np.inf), g)
-    res = detect(grids, m, f, spec, search_area=grid_p.search_area, params=det_p, pool=max(POOL_SIZE, det_p.top_k))
+    robust = opts.rank == "robust"
+    n_margin = int(np.ceil(opts.imprecision[0] / grid_p.cell_size - 1e-9))
+    res = detect(grids, m, f, spec, search_area=grid_p.search_area, params=det_p, pool=max(POOL_SIZE, det_p.top_k),
+                 fill=robust, margin_cells=n_margin)
     if len(res.grasps):
-        res.grasps = finish_pool(res.grasps, pts, spec, opts, up=upv, rng=gen, max_grasps=det_p.top_k,
-                                 soft=bool(opts.soft))
+        ranked = finish_pool(res.grasps, pts, spec, opts, up=upv, rng=gen,
+                             max_grasps=POOL_SIZE if robust else det_p.top_k, soft=bool(opts.soft))
+        if robust and len(ranked):  # the windows the SVM accepts first, each group by p_success
+            info = dict(ranked.info)
+            ranked = ranked.take(np.argsort(ranked.scores <= det_p.min_score, kind="stable"))
+            ranked.info = info
+        res.grasps = spread_rolls(ranked, det_p.top_k) if robust else ranked
     return res
+
+
+def spread_rolls(grasps: Grasps, k: int) -> Grasps:
+    """The ``k`` grasps returned from a ranked list: the best of every roll first, then the next best.
+
+    A robot downstream rejects whole rolls at once (a wrist limit, the arm's reach), and a list of
+    ``k`` grasps on two or three rolls fails together; so each roll's best grasp is kept if its
+    ``p_success`` is above 0 (the best rolls first when there are more rolls than ``k``) and the
+    rest of the list is filled in rank order.  The grasps keep their rank order.
+
+    Parameters
+    ----------
+    grasps : Grasps
+        Ranked, best first, with ``meta["roll"]`` (rad; rolls 180 deg apart are the same hand).
+    k : int
+        Most grasps returned.
+
+    Returns
+    -------
+    Grasps
+        At most ``k`` grasps, best first; ``info`` unchanged.
+    """
+    if len(grasps) <= k:
+        return grasps
+    roll = np.round(np.degrees(np.asarray(grasps.meta["roll"], dtype=float)) % 180.0, 6)
+    roll = np.where(roll >= 180.0 - 1e-6, 0.0, roll)
+    ps = np.asarray(grasps.meta.get("p_success", np.ones(len(grasps))), dtype=float)
+    _, first = np.unique(roll, return_index=True)
+    first = np.sort(first[ps[first] > 0])[:k]
+    rest = np.setdiff1d(np.arange(len(grasps)), first)[: k - len(first)]
+    info = dict(grasps.info)
+    out = grasps.take(np.sort(np.concatenate([first, rest])))
+    out.info = info
+    return out
 
 
 def plan_haf(

@@ -33,7 +33,7 @@ from .grid import HeightGrids
 from .params import HAFDetectParams
 
 __all__ = ["SMOOTHING_KERNEL", "evaluated_windows", "smooth_values", "rank_cells", "hand_cells",
-           "top_between_fingers", "grasp_heights",
+           "top_between_fingers", "grasp_heights", "material_margin",
            "cell_poses", "HAFResult", "detect"]
 
 #: 5 x 9 smoothing weights (rows: closing axis, columns: jaw axis); the centre weighs most.
@@ -148,10 +148,44 @@ def grasp_heights(grids: HeightGrids, gripper: GripperSpec, params: HAFDetectPar
     """``(R, H, W)`` fingertip heights above the support plane for a grasp centred on each cell.
 
     ``grasp_depth`` below the highest cell between the open fingers (:func:`top_between_fingers`,
-    or ``top`` if given), never below ``floor_clearance``.
+    or ``top`` if given), but no deeper than ``max_depth_fraction`` of that height (half-way down
+    on an item lower than 4 cm), and never below ``floor_clearance``.
     """
     top = top_between_fingers(grids, gripper) if top is None else top
-    return np.maximum(top - params.grasp_depth, params.floor_clearance)
+    depth = np.minimum(params.grasp_depth, params.max_depth_fraction * np.maximum(top, 0.0))
+    return np.maximum(top - depth, params.floor_clearance)
+
+
+def material_margin(top: np.ndarray, heights: np.ndarray, cells: np.ndarray, margin_cells: int,
+                    bite: float) -> np.ndarray:
+    """``(K,)`` bool: the hand of each cell still closes on material when shifted by the arm's error.
+
+    Parameters
+    ----------
+    top : (R, H, W) float
+        Highest cell between the open fingers (:func:`top_between_fingers`), m above the support.
+    heights : (K,) float
+        Fingertip heights of the candidate grasps (m above the support).
+    cells : (K, 3) int
+        Their ``(roll, row, col)``.
+    margin_cells : int
+        Largest shift (cells) along both axes of the roll's grid; 0 keeps every candidate.
+    bite : float
+        Material (m) that must rise above the fingertips at every shift.
+
+    Returns
+    -------
+    (K,) bool
+        True where the lowest ``top`` over the ``(2 n + 1) x (2 n + 1)`` shifted hands is at least
+        ``heights + bite``: the tips, held at the planned height, meet material wherever the hand
+        lands within the margin (a 2 deg roll error moves the jaws' ends by 1 mm, far below a cell,
+        so only shifts are tested).
+    """
+    if margin_cells <= 0 or not len(cells):
+        return np.ones(len(cells), dtype=bool)
+    n = 2 * int(margin_cells) + 1
+    low = ndimage.minimum_filter(top, size=(1, n, n), mode="constant", cval=0.0)
+    return low[cells[:, 0], cells[:, 1], cells[:, 2]] >= heights + bite
 
 
 def cell_poses(grids: HeightGrids, roll_index: np.ndarray, rows: np.ndarray, cols: np.ndarray,
@@ -203,6 +237,8 @@ def detect(
     params: HAFDetectParams | None = None,
     method: str = "haf",
     pool: int | None = None,
+    fill: bool = False,
+    margin_cells: int = 0,
 ) -> HAFResult:
     """Run the classifier over the tested windows of all rolls and turn the best cells into grasps.
 
@@ -222,6 +258,14 @@ def detect(
     pool : int, optional
         How many grasps to keep after non-maximum suppression (default ``top_k``): a planner that
         re-ranks them by ``p_success`` asks for more than it returns.
+    fill : bool
+        Fill the pool with the best windows below ``min_score`` (after every window above it) when
+        fewer score above: the re-ranking then has alternatives to the SVM's few picks, e.g. when
+        their hands hit an obstacle.
+    margin_cells : int
+        The position margin of :func:`material_margin` (``params.margin_cells`` overrides it when
+        set): candidates whose shifted hands lose the material are dropped when any other
+        candidate keeps it (``info["dropped_margin"]`` counts them).
 
     Returns
     -------
@@ -259,6 +303,15 @@ def detect(
         info["best_value"] = float(vals[material].max())
         info["note"] = (f"no window scored above min_score={p.min_score}; the best windows with material "
                         f"between the fingers are returned")
+    elif fill:  # cells are sorted by value: the windows above min_score stay first
+        keep = material
+    heights = grasp_heights(grids, gripper, p, top)
+    n_margin = int(margin_cells if p.margin_cells is None else p.margin_cells)
+    if keep.any() and n_margin > 0:
+        robust = material_margin(top, heights[cells[:, 0], cells[:, 1], cells[:, 2]], cells, n_margin, p.margin_bite)
+        if (keep & robust).any():
+            info["dropped_margin"] = int((keep & ~robust).sum())
+            keep &= robust
     cells, vals, lengths = cells[keep], vals[keep], lengths[keep]
     info["time_s"] = time.perf_counter() - t0
     if not len(cells):
@@ -266,7 +319,6 @@ def detect(
         g = Grasps.empty(f"no window for gripper {gripper.name!r} has material between the fingers",
                          method=method, gripper=gripper.name, **info)
         return HAFResult(grids, tested, values, smoothed, g)
-    heights = grasp_heights(grids, gripper, p, top)
     cr, ci, cj = cells.T
     h = heights[cr, ci, cj]
     pos = grids.cell_points(cr, ci, cj, h)

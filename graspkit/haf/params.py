@@ -127,12 +127,26 @@ class HAFDetectParams:
     nms_roll_deg : float
         ... and whose roll differs by less than this (deg, modulo 180).
     grasp_depth : float
-        The fingertips go this far (m) below the highest point between the fingers (haf: 2 cm).
+        The fingertips go this far (m) below the highest point between the fingers (haf: 2 cm) ...
+    max_depth_fraction : float
+        ... but at most this fraction of that point's height above the support: on an item lower
+        than ``grasp_depth / max_depth_fraction`` (4 cm) the tips stop half-way down, so that a
+        vertical error of the arm moves them within the material, neither above it nor onto the
+        support (1 keeps haf_grasping's rule).
     floor_clearance : float
         ... but stay at least this high (m) above the support plane.
     min_top_height : float
         A grasp needs something at least this high (m) above the support plane between its open
         fingers (no grasps closing on empty cells, whatever the SVM says).
+    margin_cells : int or None
+        Robustness margin (cells) against the arm's position error: a window is kept only if the
+        material between the open fingers still reaches ``margin_bite`` above the fingertips when
+        the hand is shifted by up to this many cells along both grid axes (when any window passes;
+        otherwise none is dropped).  None: ``ceil(position error / cell_size)`` of the planner's
+        ``imprecision`` (1 cell for 1 cm); 0 turns the test off.
+    margin_bite : float
+        Height (m) of material above the fingertips the shifted hands still need (5 mm: the pads
+        close on material, not on its top edge).
     tie_tol : float
         Smoothed values closer than this count as equal (the longest-run tie rule).
     blas_threads : int or None
@@ -151,8 +165,11 @@ class HAFDetectParams:
     nms_distance: float = 0.02
     nms_roll_deg: float = 30.0
     grasp_depth: float = 0.02
+    max_depth_fraction: float = 0.5
     floor_clearance: float = 0.005
     min_top_height: float = 0.01
+    margin_cells: int | None = None
+    margin_bite: float = 0.005
     tie_tol: float = 1e-9
     blas_threads: int | None = 1
 
@@ -168,6 +185,13 @@ class HAFDetectParams:
         _check(self.nms_distance >= 0, f"nms_distance must be >= 0 m, got {self.nms_distance}")
         _check(0 <= self.nms_roll_deg <= 180, f"nms_roll_deg must be in [0, 180], got {self.nms_roll_deg}")
         _check(0 <= self.grasp_depth <= 0.2, f"grasp_depth must be in [0, 0.2] m, got {self.grasp_depth}")
+        _check(0 < self.max_depth_fraction <= 1,
+               f"max_depth_fraction must be in (0, 1], got {self.max_depth_fraction}")
+        _check(self.margin_cells is None or (isinstance(self.margin_cells, (int, np.integer))
+                                             and not isinstance(self.margin_cells, bool) and 0 <= self.margin_cells <= 5),
+               f"margin_cells must be None or an integer in [0, 5], got {self.margin_cells!r}")
+        _check(np.isfinite(self.margin_bite) and 0 <= self.margin_bite <= 0.1,
+               f"margin_bite must be in [0, 0.1] m, got {self.margin_bite}")
         _check(0 <= self.floor_clearance <= 0.1, f"floor_clearance must be in [0, 0.1] m, got {self.floor_clearance}")
         _check(0 <= self.min_top_height <= 1.0, f"min_top_height must be in [0, 1] m, got {self.min_top_height}")
         _check(self.tie_tol >= 0, f"tie_tol must be >= 0, got {self.tie_tol}")

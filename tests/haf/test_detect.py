@@ -85,7 +85,11 @@ def test_bar_gives_grasp_closing_across_it(yaw: float) -> None:
     assert abs(rel @ bar_axis[:2]) <= 0.075
     assert 0.0 < best.position[2] < 0.04
     assert best.width == pytest.approx(PINCHER.max_opening)
-    assert np.all(np.diff(np.round(g.meta["p_success"], 3)) <= 0)  # ranked by the chance of success
+    # the windows the SVM accepts first, each group ranked by the chance of success
+    accepted = g.scores > 0
+    assert not np.any(np.diff(accepted.astype(int)) > 0)
+    for grp in (accepted, ~accepted):
+        assert np.all(np.diff(np.round(g.meta["p_success"][grp], 3)) <= 0)
     n = graspkit.plan_grasps(pts, method="haf", gripper="pincher", rank="nominal")
     assert np.all(np.diff(n.scores) <= 0)  # the SVM's own order
 
@@ -112,11 +116,15 @@ def test_two_bars_both_found_best_first() -> None:
                              table=False, rng=2)
     g = graspkit.plan_grasps(pts, method="haf", gripper="pincher", top_k=10)
     assert len(g) >= 2
-    on = np.abs(np.abs(g.positions[:, 1]) - 0.07) <= 0.012
-    assert on.all()
-    sides = np.sign(g.positions[:, 1])
+    accepted = g.scores > 0  # the SVM's grasps come first, on a bar's centre line
+    assert accepted[0] and not np.any(np.diff(accepted.astype(int)) > 0)
+    off = np.abs(np.abs(g.positions[:, 1]) - 0.07)
+    assert (off[accepted] <= 0.012).all()
+    assert (off <= 0.02).all()  # the other rolls' best grasps (spread_rolls) are on a bar too
+    sides = np.sign(g.positions[accepted, 1])
     assert {-1.0, 1.0} <= set(sides.tolist())
-    assert np.all(np.diff(np.round(g.meta["p_success"], 3)) <= 0)
+    for grp in (accepted, ~accepted):
+        assert np.all(np.diff(np.round(g.meta["p_success"][grp], 3)) <= 0)
 
 
 def test_result_fields_and_params() -> None:
