@@ -142,14 +142,15 @@ def spread_rolls(grasps: Grasps, k: int) -> Grasps:
     """The ``k`` grasps returned from a ranked list: the best of every roll first, then the next best.
 
     A robot downstream rejects whole rolls at once (a wrist limit, the arm's reach), and a list of
-    ``k`` grasps on two or three rolls fails together; so each roll's best grasp is kept if its
-    ``p_success`` is above 0 (the best rolls first when there are more rolls than ``k``) and the
-    rest of the list is filled in rank order.  The grasps keep their rank order.
+    ``k`` grasps on two or three rolls fails together.  So the list is the ``k - k // 2`` best
+    grasps, then the best grasp of each roll not among them (the best rolls first) up to ``k``,
+    then the next best in rank order if rolls run out.  The grasps keep their rank order.  Rolls 0 and 180 deg count as two: the same hand
+    for the gripper, but a wrist may reach one and not the other.
 
     Parameters
     ----------
     grasps : Grasps
-        Ranked, best first, with ``meta["roll"]`` (rad; rolls 180 deg apart are the same hand).
+        Ranked, best first, with ``meta["roll"]`` (rad).
     k : int
         Most grasps returned.
 
@@ -160,14 +161,13 @@ def spread_rolls(grasps: Grasps, k: int) -> Grasps:
     """
     if len(grasps) <= k:
         return grasps
-    roll = np.round(np.degrees(np.asarray(grasps.meta["roll"], dtype=float)) % 180.0, 6)
-    roll = np.where(roll >= 180.0 - 1e-6, 0.0, roll)
-    ps = np.asarray(grasps.meta.get("p_success", np.ones(len(grasps))), dtype=float)
+    roll = np.round(np.degrees(np.asarray(grasps.meta["roll"], dtype=float)), 6)
     _, first = np.unique(roll, return_index=True)
-    first = np.sort(first[ps[first] > 0])[:k]
-    rest = np.setdiff1d(np.arange(len(grasps)), first)[: k - len(first)]
+    head = np.arange(k - k // 2)
+    first = np.sort(first[first >= len(head)])[: k - len(head)]
+    rest = np.setdiff1d(np.arange(len(head), len(grasps)), first)[: k - len(head) - len(first)]
     info = dict(grasps.info)
-    out = grasps.take(np.sort(np.concatenate([first, rest])))
+    out = grasps.take(np.sort(np.concatenate([head, first, rest])))
     out.info = info
     return out
 
