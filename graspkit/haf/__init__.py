@@ -34,7 +34,8 @@ from .grid import HeightGrids, height_grids
 from .params import HAFDetectParams, HAFGridParams, split_params
 from ..robust.options import POOL_SIZE, finish_pool, robust_options
 
-__all__ = ["plan_haf", "run_haf", "spread_rolls", "plot", "plot_haf", "load_model", "HAFGridParams", "HAFDetectParams", "HAFModel",
+__all__ = ["plan_haf", "run_haf", "spread_rolls", "plot", "plot_haf", "load_model", "HAFGridParams", "HAFDetectParams",
+           "HAFModel",
            "HAFClassifier", "FeatureSet", "HeightGrids", "HAFResult", "height_grids", "MODEL_FILES"]
 
 #: The figure function with all options (``result=`` to draw a :class:`HAFResult`).
@@ -139,13 +140,14 @@ def run_haf(
 
 
 def spread_rolls(grasps: Grasps, k: int) -> Grasps:
-    """The ``k`` grasps returned from a ranked list: the best of every roll first, then the next best.
+    """The ``k`` grasps returned from a ranked list: its best half, then the best grasp of each other roll.
 
     A robot downstream rejects whole rolls at once (a wrist limit, the arm's reach), and a list of
     ``k`` grasps on two or three rolls fails together.  So the list is the ``k - k // 2`` best
     grasps, then the best grasp of each roll not among them (the best rolls first) up to ``k``,
-    then the next best in rank order if rolls run out.  The grasps keep their rank order.  Rolls 0 and 180 deg count as two: the same hand
-    for the gripper, but a wrist may reach one and not the other.
+    then the next best in rank order if rolls run out.  The grasps keep their rank order.
+    Rolls 0 and 180 deg count as two: the same hand for the gripper, but a wrist may reach one and
+    not the other.
 
     Parameters
     ----------
@@ -203,11 +205,14 @@ def plan_haf(
     model, features : optional
         A model / feature set or the path of one (default: the shipped files).
     obstacles, imprecision, rank, mass, soft
-        The robust keywords of :func:`graspkit.plan_grasps`.  The best windows after non-maximum
-        suppression (up to 200) are passed through :func:`graspkit.robust.rank_robust`: the
-        grasps whose swept hand hits ``obstacles`` are dropped, the rest sorted by ``p_success``
-        (ties by the smoothed SVM value), and the ``top_k`` best returned.  ``soft`` defaults to
-        False.
+        The robust keywords of :func:`graspkit.plan_grasps`.  Windows whose hand loses the
+        material when shifted by the position error are dropped (when others keep it, see
+        :func:`graspkit.haf.detect.material_margin`).  The best windows after non-maximum
+        suppression (up to 200; with ``rank="robust"`` those above ``min_score`` first, then the
+        best below it) are passed through :func:`graspkit.robust.rank_robust`: the grasps whose
+        swept hand hits ``obstacles`` are dropped, the rest sorted by ``p_success`` (ties by the
+        smoothed SVM value) within two groups, the windows above ``min_score`` first, and
+        :func:`spread_rolls` picks the ``top_k`` returned.  ``soft`` defaults to False.
     **params
         Fields of :class:`HAFGridParams` (``grid_shape``, ``cell_size``, ``roll_step_deg``,
         ``approach``, ``search_center``, ``search_area``, ``base_height``...) and of
