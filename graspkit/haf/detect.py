@@ -308,10 +308,14 @@ def detect(
     heights = grasp_heights(grids, gripper, p, top)
     n_margin = int(margin_cells if p.margin_cells is None else p.margin_cells)
     if keep.any() and n_margin > 0:
-        robust = material_margin(top, heights[cells[:, 0], cells[:, 1], cells[:, 2]], cells, n_margin, p.margin_bite)
-        if (keep & robust).any():
-            info["dropped_margin"] = int((keep & ~robust).sum())
-            keep &= robust
+        hc = heights[cells[:, 0], cells[:, 1], cells[:, 2]]
+        for n in (2 * n_margin, n_margin):  # twice the error where the item affords it, else once
+            robust = material_margin(top, hc, cells, n, p.margin_bite)
+            if (keep & robust).any():
+                info["dropped_margin"] = int((keep & ~robust).sum())
+                info["margin_cells"] = n
+                keep &= robust
+                break
     cells, vals, lengths = cells[keep], vals[keep], lengths[keep]
     info["time_s"] = time.perf_counter() - t0
     if not len(cells):
