@@ -263,9 +263,10 @@ def detect(
         fewer score above: the re-ranking then has alternatives to the SVM's few picks, e.g. when
         their hands hit an obstacle.
     margin_cells : int
-        The position margin of :func:`material_margin` (``params.margin_cells`` overrides it when
-        set): candidates whose shifted hands lose the material are dropped when any other
-        candidate keeps it (``info["dropped_margin"]`` counts them).
+        The position error in cells: :func:`material_margin` is tested with twice it, else once
+        (``params.margin_cells`` fixes the margin when set); candidates whose shifted hands lose
+        the material are dropped when any other candidate keeps it (``info["dropped_margin"]``
+        counts them, ``info["margin_cells"]`` is the margin used).
 
     Returns
     -------
@@ -309,7 +310,8 @@ def detect(
     n_margin = int(margin_cells if p.margin_cells is None else p.margin_cells)
     if keep.any() and n_margin > 0:
         hc = heights[cells[:, 0], cells[:, 1], cells[:, 2]]
-        for n in (2 * n_margin, n_margin):  # twice the error where the item affords it, else once
+        tiers = (n_margin,) if p.margin_cells is not None else (2 * n_margin, n_margin)
+        for n in tiers:  # twice the error where the item affords it, else once
             robust = material_margin(top, hc, cells, n, p.margin_bite)
             if (keep & robust).any():
                 info["dropped_margin"] = int((keep & ~robust).sum())

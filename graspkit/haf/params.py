@@ -142,8 +142,9 @@ class HAFDetectParams:
         Robustness margin (cells) against the arm's position error: a window is kept only if the
         material between the open fingers still reaches ``margin_bite`` above the fingertips when
         the hand is shifted by up to this many cells along both grid axes (when any window passes;
-        otherwise none is dropped).  None: ``ceil(position error / cell_size)`` of the planner's
-        ``imprecision`` (1 cell for 1 cm); 0 turns the test off.
+        otherwise none is dropped).  None: twice ``ceil(position error / cell_size)`` of the
+        planner's ``imprecision`` where some window passes, else once (2, else 1 cell for 1 cm);
+        0 turns the test off.
     margin_bite : float
         Height (m) of material above the fingertips the shifted hands still need (5 mm: the pads
         close on material, not on its top edge).

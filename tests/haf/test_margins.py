@@ -58,9 +58,13 @@ def test_margin_keeps_grasps_off_the_edges_of_a_flat_item() -> None:
     res = run_haf(pts, gripper="pincher", rng=0)
     g = res.grasps
     assert len(g) >= 1 and res.grasps.info["dropped_margin"] > 0
+    assert res.grasps.info["margin_cells"] == 2  # the item affords twice the 1 cm error
     top = top_between_fingers(res.grids, PINCHER)
-    ok = material_margin(top, g.meta["grasp_height"], g.meta["cell"], 1, 0.005)
+    ok = material_margin(top, g.meta["grasp_height"], g.meta["cell"], 2, 0.005)
     assert ok.all()
+    # a fixed margin is used as it is
+    fixed = run_haf(pts, gripper="pincher", rng=0, margin_cells=1).grasps
+    assert fixed.info["margin_cells"] == 1 and fixed.info["dropped_margin"] < res.grasps.info["dropped_margin"]
     # without the arm's error there is no margin to keep, and edge windows come back
     res0 = run_haf(pts, gripper="pincher", rng=0, imprecision=(0.0, 0.0), top_k=50)
     assert "dropped_margin" not in res0.grasps.info
