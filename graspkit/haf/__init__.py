@@ -34,7 +34,8 @@ from .grid import HeightGrids, height_grids
 from .params import HAFDetectParams, HAFGridParams, split_params
 from ..robust.options import POOL_SIZE, finish_pool, robust_options
 
-__all__ = ["plan_haf", "run_haf", "plot", "plot_haf", "load_model", "HAFGridParams", "HAFDetectParams", "HAFModel",
+__all__ = ["plan_haf", "run_haf", "spread_rolls", "plot", "plot_haf", "load_model", "HAFGridParams", "HAFDetectParams",
+           "HAFModel",
            "HAFClassifier", "FeatureSet", "HeightGrids", "HAFResult", "height_grids", "MODEL_FILES"]
 
 #: The figure function with all options (``result=`` to draw a :class:`HAFResult`).
@@ -123,11 +124,54 @@ def run_haf(
         g = Grasps.empty(few, method="haf", gripper=spec.name, n_points=len(pts))
         return HAFResult(grids, np.zeros(grids.shape, bool), np.full(grids.shape, np.nan),
                          np.full(grids.shape, -np.inf), g)
-    res = detect(grids, m, f, spec, search_area=grid_p.search_area, params=det_p, pool=max(POOL_SIZE, det_p.top_k))
+    robust = opts.rank == "robust"
+    n_margin = int(np.ceil(opts.imprecision[0] / grid_p.cell_size - 1e-9))
+    res = detect(grids, m, f, spec, search_area=grid_p.search_area, params=det_p, pool=max(POOL_SIZE, det_p.top_k),
+                 fill=robust, margin_cells=n_margin)
     if len(res.grasps):
-        res.grasps = finish_pool(res.grasps, pts, spec, opts, up=upv, rng=gen, max_grasps=det_p.top_k,
-                                 soft=bool(opts.soft))
+        ranked = finish_pool(res.grasps, pts, spec, opts, up=upv, rng=gen,
+                             max_grasps=POOL_SIZE if robust else det_p.top_k, soft=bool(opts.soft))
+        if robust and len(ranked):  # the windows the SVM accepts first, each group by p_success
+            info = dict(ranked.info)
+            ranked = ranked.take(np.argsort(ranked.scores <= det_p.min_score, kind="stable"))
+            ranked.info = info
+        res.grasps = spread_rolls(ranked, det_p.top_k) if robust else ranked
     return res
+
+
+def spread_rolls(grasps: Grasps, k: int) -> Grasps:
+    """The ``k`` grasps returned from a ranked list: its best half, then the best grasp of each other roll.
+
+    A robot downstream rejects whole rolls at once (a wrist limit, the arm's reach), and a list of
+    ``k`` grasps on two or three rolls fails together.  So the list is the ``k - k // 2`` best
+    grasps, then the best grasp of each roll not among them (the best rolls first) up to ``k``,
+    then the next best in rank order if rolls run out.  The grasps keep their rank order.
+    Rolls 0 and 180 deg count as two: the same hand for the gripper, but a wrist may reach one and
+    not the other.
+
+    Parameters
+    ----------
+    grasps : Grasps
+        Ranked, best first, with ``meta["roll"]`` (rad).
+    k : int
+        Most grasps returned.
+
+    Returns
+    -------
+    Grasps
+        At most ``k`` grasps, best first; ``info`` unchanged.
+    """
+    if len(grasps) <= k:
+        return grasps
+    roll = np.round(np.degrees(np.asarray(grasps.meta["roll"], dtype=float)), 6)
+    _, first = np.unique(roll, return_index=True)
+    head = np.arange(k - k // 2)
+    first = np.sort(first[first >= len(head)])[: k - len(head)]
+    rest = np.setdiff1d(np.arange(len(head), len(grasps)), first)[: k - len(head) - len(first)]
+    info = dict(grasps.info)
+    out = grasps.take(np.sort(np.concatenate([head, first, rest])))
+    out.info = info
+    return out
 
 
 def plan_haf(
@@ -161,11 +205,14 @@ def plan_haf(
     model, features : optional
         A model / feature set or the path of one (default: the shipped files).
     obstacles, imprecision, rank, mass, soft
-        The robust keywords of :func:`graspkit.plan_grasps`.  The best windows after non-maximum
-        suppression (up to 200) are passed through :func:`graspkit.robust.rank_robust`: the
-        grasps whose swept hand hits ``obstacles`` are dropped, the rest sorted by ``p_success``
-        (ties by the smoothed SVM value), and the ``top_k`` best returned.  ``soft`` defaults to
-        False.
+        The robust keywords of :func:`graspkit.plan_grasps`.  Windows whose hand loses the
+        material when shifted by the position error are dropped (when others keep it, see
+        :func:`graspkit.haf.detect.material_margin`).  The best windows after non-maximum
+        suppression (up to 200; with ``rank="robust"`` those above ``min_score`` first, then the
+        best below it) are passed through :func:`graspkit.robust.rank_robust`: the grasps whose
+        swept hand hits ``obstacles`` are dropped, the rest sorted by ``p_success`` (ties by the
+        smoothed SVM value) within two groups, the windows above ``min_score`` first, and
+        :func:`spread_rolls` picks the ``top_k`` returned.  ``soft`` defaults to False.
     **params
         Fields of :class:`HAFGridParams` (``grid_shape``, ``cell_size``, ``roll_step_deg``,
         ``approach``, ``search_center``, ``search_area``, ``base_height``...) and of
