@@ -129,11 +129,35 @@ def run_agile(
     if few is not None:
         return _unsupported(pts, spec, cp, few)
     res = detect(c, spec, m, up=upv, rng=gen, frame_params=fp, candidate_params=cp, antipodal_params=ap,
-                 descriptor_params=dsp, handle_params=hp, detect_params=dp)
+                 descriptor_params=dsp, handle_params=hp, detect_params=dp, obstacles=opts.obstacles)
+    early = dict(res.grasps.info.get("dropped", {}))
     if len(res.grasps):
         res.grasps = finish_pool(res.grasps, res.search.points, spec, opts, up=upv, rng=gen,
                                  max_grasps=dp.max_grasps, soft=bool(opts.soft))
+    best = float(res.grasps.meta["p_success"][0]) if len(res.grasps) and "p_success" in res.grasps.meta else 0.0
+    if dp.pinch_fallback and (not len(res.grasps) or best < dp.pinch_below):
+        res.grasps = _pinch_fallback(res, spec, opts, upv, gen, dp.max_grasps, early, best)
+    late = res.grasps.info.get("dropped", {})
+    res.grasps.info["dropped"] = {k: early.get(k, 0) + late.get(k, 0) for k in sorted({*early, *late})}
     return res
+
+
+def _pinch_fallback(res: AgileResult, spec: GripperSpec, opts: Any, up: np.ndarray, rng: np.random.Generator,
+                    max_grasps: int, early: dict[str, int], best: float) -> Grasps:
+    """The top-down pinches of :mod:`.pinch` ranked by the soft pinch model, when the best one's
+    ``p_success`` beats ``best`` (the best hand's); else the hands (or the empty result) as they are."""
+    from .pinch import pinch_grasps
+
+    why = str(res.grasps.reason) if not len(res.grasps) else f"the best hand's p_success is {best:.2f}"
+    pool = pinch_grasps(res.search.points, spec, up=up, imprecision=opts.imprecision, rng=rng,
+                        max_grasps=max_grasps, reason=why)
+    if not len(pool):
+        return res.grasps
+    pool.info = {**{k: v for k, v in res.grasps.info.items() if k not in ("reason", "dropped")}, **pool.info}
+    out = finish_pool(pool, res.search.points, spec, opts, up=up, rng=rng, max_grasps=max_grasps, soft=True)
+    if not len(out) or float(out.meta["p_success"][0]) <= best:
+        return res.grasps
+    return out
 
 
 def plan_agile(

@@ -176,6 +176,19 @@ class Hands:
                      self.widths[i], self.counts[i], self.cone_counts[i], self.closing[i], self.geometry)
 
     @classmethod
+    def concat(cls, a: "Hands", b: "Hands", sample_offset: int = 0) -> "Hands":
+        """The hands of ``a`` followed by those of ``b``, whose ``sample`` indices shift by ``sample_offset``."""
+        if not len(b):
+            return a
+        if not len(a):
+            a = cls.empty(b.geometry, *b.closing.shape[2:])
+        return cls(np.concatenate([a.poses, b.poses]), np.concatenate([a.sample, b.sample + sample_offset]),
+                   np.concatenate([a.orientation, b.orientation]), np.concatenate([a.offset, b.offset]),
+                   np.concatenate([a.depth, b.depth]), np.concatenate([a.widths, b.widths]),
+                   np.concatenate([a.counts, b.counts]), np.concatenate([a.cone_counts, b.cone_counts]),
+                   np.concatenate([a.closing, b.closing]), a.geometry)
+
+    @classmethod
     def empty(cls, geometry: HandGeometry, rows: int = 1, cols: int = 1) -> "Hands":
         z = np.zeros(0)
         zi = np.zeros(0, dtype=np.int64)
@@ -207,6 +220,8 @@ def generate_hands(
     normals: np.ndarray | None = None,
     antipodal: AntipodalParams | None = None,
     tree: cKDTree | None = None,
+    orientations: np.ndarray | None = None,
+    obstacles: np.ndarray | None = None,
     chunk: int = 128,
 ) -> Hands:
     """Collision-free hands with a non-empty closing region around every valid frame.
@@ -227,6 +242,12 @@ def generate_hands(
         Friction cone of the counts.
     tree : cKDTree, optional
         A KD-tree of ``points`` to reuse.
+    orientations : (O,) float, optional
+        Angles ``theta`` about the axis (rad); default :func:`hand_orientations` of
+        ``params.num_orientations``.
+    obstacles : (K, 3) float, optional
+        Points the fingers and the base must not touch either (the rest of the scene: a tote's
+        floor and walls), which never count in the closing region (m).
     chunk : int
         Samples per batch (bounds memory; the result does not depend on it).
 
@@ -266,8 +287,14 @@ def generate_hands(
         return Hands.empty(geo, ncz, ncx)
     n_pl = p.num_placements
     offsets = np.linspace(-half, half, n_pl + 2)[1:-1] if n_pl > 1 else np.zeros(1)
-    thetas = hand_orientations(p.num_orientations)
+    thetas = hand_orientations(p.num_orientations) if orientations is None else np.asarray(orientations, np.float64)
     n_or = len(thetas)
+    obs_tree = None
+    if obstacles is not None and len(obstacles):
+        obs = np.asarray(obstacles, dtype=np.float64)
+        lo, hi = frames.points[sel].min(0) - reach, frames.points[sel].max(0) + reach
+        obs = obs[np.all((obs >= lo) & (obs <= hi), axis=1)]
+        obs_tree = cKDTree(obs) if len(obs) else None
     ct, st = np.cos(thetas).astype(np.float32), np.sin(thetas).astype(np.float32)
 
     def xb(x: np.ndarray, up: bool) -> np.ndarray:  # bin bound: first touching (up=False) / one past last
@@ -297,20 +324,24 @@ def generate_hands(
         ids = sel[start:start + chunk]
         sp, nn, ax, bn = frames.points[ids], frames.normals[ids], frames.axes[ids], frames.binormals[ids]
         g = len(ids)
-        pairs = cKDTree(sp).sparse_distance_matrix(tree, reach, output_type="ndarray")
-        row, col = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
-        d = pts[col] - sp[row]
-        qy = np.einsum("ij,ij->i", d, ax[row])
-        slab = np.abs(qy) <= h / 2
-        row, col, d = row[slab], col[slab], d[slab]
-        qb = np.einsum("ij,ij->i", d, bn[row]).astype(np.float32)[:, None]
-        qn = np.einsum("ij,ij->i", d, nn[row]).astype(np.float32)[:, None]
-        X = qb * ct + qn * st  # (pairs, O) hand-frame coordinates for every orientation
-        Z = qb * st - qn * ct
-        bx = np.clip(np.floor((X + np.float32(xr)) * np.float32(1 / cell)), -1, nbx).astype(np.int64) + 1
-        bz = np.clip(np.floor((Z - np.float32(z_lo)) * np.float32(1 / cell)), -1, nbz).astype(np.int64) + 1
-        flat = ((row[:, None] * n_or + np.arange(n_or)) * gx + bx) * gz + bz
-        flat = flat.ravel()
+        sp_tree = cKDTree(sp)
+
+        def binned(tr: cKDTree, cloud: np.ndarray) -> tuple[np.ndarray, ...]:
+            # (sample, point) pairs in reach and inside the slab, their flat grid cell per orientation
+            pairs = sp_tree.sparse_distance_matrix(tr, reach, output_type="ndarray")
+            row, col = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
+            d = cloud[col] - sp[row]
+            slab = np.abs(np.einsum("ij,ij->i", d, ax[row])) <= h / 2
+            row, col, d = row[slab], col[slab], d[slab]
+            qb = np.einsum("ij,ij->i", d, bn[row]).astype(np.float32)[:, None]
+            qn = np.einsum("ij,ij->i", d, nn[row]).astype(np.float32)[:, None]
+            X = qb * ct + qn * st  # (pairs, O) hand-frame coordinates for every orientation
+            Z = qb * st - qn * ct
+            bx = np.clip(np.floor((X + np.float32(xr)) * np.float32(1 / cell)), -1, nbx).astype(np.int64) + 1
+            bz = np.clip(np.floor((Z - np.float32(z_lo)) * np.float32(1 / cell)), -1, nbz).astype(np.int64) + 1
+            return row, col, (((row[:, None] * n_or + np.arange(n_or)) * gx + bx) * gz + bz).ravel()
+
+        row, col, flat = binned(tree, pts)
         n_grid = g * n_or
         size = n_grid * gx * gz
         grids = grid_buf[:, :n_grid]
@@ -325,8 +356,16 @@ def generate_hands(
         integ = integ_buf[:n_grid]
         np.cumsum(grids[0], axis=2, dtype=np.int32, out=integ[:, 1:, 1:])
         np.cumsum(integ[:, 1:, 1:], axis=1, dtype=np.int32, out=integ[:, 1:, 1:])
-        coll = (_rect(integ, lf0, lf1, f_z0, f_z1) + _rect(integ, rf0, rf1, f_z0, f_z1)
-                + _rect(integ, lf0, rf1, b_z0, b_z1))  # (G, P, D)
+        occ = integ
+        if obs_tree is not None:  # the obstacles only block the fingers and the base
+            occ = np.zeros_like(integ)
+            o_flat = binned(obs_tree, obs)[2]
+            np.cumsum(np.bincount(o_flat, minlength=size).reshape(n_grid, gx, gz), axis=2, dtype=np.int32,
+                      out=occ[:, 1:, 1:])
+            np.cumsum(occ[:, 1:, 1:], axis=1, dtype=np.int32, out=occ[:, 1:, 1:])
+            occ += integ
+        coll = (_rect(occ, lf0, lf1, f_z0, f_z1) + _rect(occ, rf0, rf1, f_z0, f_z1)
+                + _rect(occ, lf0, rf1, b_z0, b_z1))  # (G, P, D)
         free = np.cumprod(coll == 0, axis=2).astype(bool)
         n_free = free.sum(2)  # (G, P)
         dsel = np.maximum(n_free - 1, 0)

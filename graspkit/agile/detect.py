@@ -31,10 +31,12 @@ from .classifier import AgileModel
 from .descriptors import hand_descriptors
 from .frames import LocalFrames, taubin_frames
 from .handles import HandleSet, find_handles
+from .topdown import concat_frames, top_frames, top_samples
 from .params import (AntipodalParams, CandidateParams, DescriptorParams, DetectParams, FrameParams,
                      HandleParams)
 
-__all__ = ["HandSearch", "AgileResult", "prepare_cloud", "orient_normals_auto", "find_hands", "detect"]
+__all__ = ["HandSearch", "AgileResult", "prepare_cloud", "orient_normals_auto", "spread_candidates", "find_hands",
+           "detect"]
 
 
 @dataclass
@@ -57,6 +59,8 @@ class HandSearch:
         The (coarser) cloud the hands were collision-checked against (m).
     timing : dict of str to float
         Seconds per stage.
+    n_top : int
+        The last ``n_top`` frames are the top-down ones (:mod:`graspkit.agile.topdown`).
     """
 
     points: np.ndarray
@@ -66,6 +70,7 @@ class HandSearch:
     antipodal: np.ndarray
     hand_points: np.ndarray
     timing: dict[str, float] = field(default_factory=dict)
+    n_top: int = 0
 
 
 @dataclass
@@ -152,11 +157,20 @@ def find_hands(
     candidate_params: CandidateParams | None = None,
     antipodal_params: AntipodalParams | None = None,
     detect_params: DetectParams | None = None,
+    detection: bool = False,
+    obstacles: np.ndarray | None = None,
 ) -> HandSearch:
     """Voxel filter, normals, samples, Taubin frames, hand candidates and antipodal labels.
 
     Samples are drawn uniformly without replacement among the points inside the workspace (all
     points when there are fewer than ``num_samples``).
+
+    With ``detection`` (what :func:`detect` asks for), the detection-only options of
+    ``detect_params`` apply: samples are drawn among one random point per cube of side
+    ``sample_spacing`` (:func:`spread_candidates`), so that a small, densely sampled item is not
+    searched many times over at nearly the same spot, and ``approach_sampling`` adds the top-down
+    hands (:mod:`graspkit.agile.topdown`).  Without it (the training data) the sampling is
+    agile_grasp's.  ``obstacles`` (K, 3) are points the hands must not touch either (m).
     """
     import time
 
@@ -170,6 +184,8 @@ def find_hands(
     if dp.workspace is not None:
         lo, hi = _workspace(dp.workspace)
         cand = cand[np.all((pts >= lo) & (pts <= hi), axis=1)]
+    if detection and dp.sample_spacing is not None:
+        cand = spread_candidates(pts, cand, dp.sample_spacing, rng)
     n_s = min(dp.num_samples, len(cand))
     samples = np.sort(rng.choice(cand, size=n_s, replace=False)) if n_s else cand[:0]
     tree = cKDTree(pts)
@@ -184,12 +200,78 @@ def find_hands(
         htree = cKDTree(hpts)
     else:
         hpts, hnrm, htree = pts, nrm, tree
-    hands = generate_hands(hpts, frames, gripper, candidate_params, normals=hnrm, antipodal=ap, tree=htree)
+    modes = {"both": ("surface", "top")}.get(dp.approach_sampling, (dp.approach_sampling,)) if detection else (
+        "surface",)
+    obs = None if obstacles is None or not len(obstacles) else voxel_grid(
+        np.asarray(obstacles, dtype=np.float64), dp.hand_voxel_size or dp.voxel_size or 0.005).points
+    hands, n_top = None, 0
+    if "surface" in modes:
+        hands = generate_hands(hpts, frames, gripper, candidate_params, normals=hnrm, antipodal=ap, tree=htree,
+                               obstacles=obs)
+    if "top" in modes:
+        top = top_samples(frames.points[frames.valid], up, dp.top_spacing)
+        tf = top_frames(frames.points[frames.valid][top], pts, up, radius=max(gripper.max_opening, 0.02),
+                        num_yaws=dp.top_yaws, tree=tree)
+        t = np.radians(dp.top_tilt_deg)
+        tilts = np.array([0.0]) if t == 0 else np.array([0.0, -t, t])
+        th = generate_hands(hpts, tf, gripper, candidate_params, normals=hnrm, antipodal=ap, tree=htree,
+                            orientations=tilts, obstacles=obs)
+        n_top = len(tf)
+        if hands is None:
+            hands, frames = th, tf
+        else:
+            hands, frames = Hands.concat(hands, th, len(frames)), concat_frames(frames, tf)
     t3 = time.perf_counter()
     timing["candidates_s"] = t3 - t2
     labels = antipodal_labels(hands, ap)
     timing["antipodal_s"] = time.perf_counter() - t3
-    return HandSearch(pts, nrm, frames, hands, labels, hpts, timing)
+    return HandSearch(pts, nrm, frames, hands, labels, hpts, timing, n_top)
+
+
+def spread_candidates(points: np.ndarray, candidates: np.ndarray, spacing: float,
+                      rng: np.random.Generator) -> np.ndarray:
+    """One random index of ``candidates`` per occupied cube of side ``spacing`` (m), sorted.
+
+    Parameters
+    ----------
+    points : (N, 3) float
+    candidates : (K,) int
+        Indices into ``points``.
+    spacing : float
+        Side of the cubes (m, > 0).
+    rng : Generator
+        Picks the point kept in each cube.
+
+    Returns
+    -------
+    (K',) int
+        ``K' <= K`` indices, at most one per cube.
+    """
+    if not len(candidates):
+        return candidates
+    perm = rng.permutation(candidates)
+    key = np.floor(points[perm] / spacing).astype(np.int64)
+    _, first = np.unique(key, axis=0, return_index=True)
+    return np.sort(perm[first])
+
+
+def _obstacle_points(obstacles: Any) -> np.ndarray:
+    from ..collision import ObstacleIndex
+
+    return obstacles.points if isinstance(obstacles, ObstacleIndex) else np.asarray(obstacles, dtype=np.float64)
+
+
+def _drop_colliding(hands: Hands, kept: np.ndarray, gripper: GripperSpec, obstacles: Any
+                    ) -> tuple[np.ndarray, dict[str, int]]:
+    """``kept`` without the hands whose swept tool hits ``obstacles``, and the drops by part."""
+    from ..collision import REASON_NAMES, swept_collisions
+
+    idx = np.flatnonzero(kept)
+    widths = np.minimum(hands.widths[idx], gripper.max_opening)
+    hits = swept_collisions(hands.poses[idx], gripper, obstacles, widths=widths)
+    out = kept.copy()
+    out[idx[hits.hit]] = False
+    return out, {name: int((hits.reason == code).sum()) for code, name in REASON_NAMES.items()}
 
 
 def _workspace(ws: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -212,8 +294,14 @@ def detect(
     descriptor_params: DescriptorParams | None = None,
     handle_params: HandleParams | None = None,
     detect_params: DetectParams | None = None,
+    obstacles: Any = None,
 ) -> AgileResult:
     """AGILE on one cloud: ranked hands, handles first.
+
+    ``obstacles`` ((K, 3) points or a :class:`graspkit.collision.ObstacleIndex`, m) block the
+    hand search like the cloud does, and every classified hand whose whole swept tool
+    (:func:`graspkit.collision.swept_collisions`) hits them is dropped before the ranking, so
+    that the hands returned are the best that clear (``info["dropped"]`` counts them by part).
 
     Returns
     -------
@@ -232,12 +320,14 @@ def detect(
         raise InvalidParameterError(
             f"the model was trained on descriptor {model.descriptor}, not {desc_p}; retrain or use its descriptor")
     search = find_hands(cloud, gripper, up=up, rng=rng, frame_params=frame_params,
-                        candidate_params=candidate_params, antipodal_params=antipodal_params, detect_params=dp)
+                        candidate_params=candidate_params, antipodal_params=antipodal_params, detect_params=dp,
+                        detection=True, obstacles=None if obstacles is None else _obstacle_points(obstacles))
     hands = search.hands
     t0 = time.perf_counter()
     m = len(hands)
     method = "agile"
-    info = {"n_samples": int(len(search.frames)), "n_candidates": int(m),
+    info = {"n_samples": int(len(search.frames) - search.n_top), "n_top_frames": int(search.n_top),
+            "n_candidates": int(m),
             "n_full_antipodal": int((search.antipodal == FULL_ANTIPODAL).sum()),
             "n_half_antipodal": int((search.antipodal == HALF_ANTIPODAL).sum())}
     if not m:
@@ -263,6 +353,8 @@ def detect(
     t1 = time.perf_counter()
     search.timing["classify_s"] = t1 - t0
     kept &= svm >= dp.min_score
+    if obstacles is not None and kept.any():
+        kept, info["dropped"] = _drop_colliding(hands, kept, gripper, obstacles)
     idx = np.flatnonzero(kept)
     if len(idx) > 4 * dp.max_grasps:  # handles are searched among the best hands only
         idx = idx[np.argsort(-svm[idx], kind="stable")[:4 * dp.max_grasps]]

@@ -205,6 +205,11 @@ class DetectParams:
     ----------
     num_samples : int
         Points sampled from the cloud as hand centres (agile_grasp: 2000).
+    sample_spacing : float or None
+        Samples are drawn among one point per cube of this side (m), so that no two samples lie
+        in one cube: on a small item seen densely (a can whose every point is within reach of
+        every hand) 2000 samples would search nearly the same hands several times over.
+        None: among all points (agile_grasp's sampling).
     voxel_size : float or None
         The cloud is voxel-filtered at this leaf size first (m; gpd: 3 mm); None keeps it.
         Samples, frames and normals come from this cloud.
@@ -233,9 +238,33 @@ class DetectParams:
         it for a cloud without a support, or pass the true ``up`` of a camera-framed cloud).
     max_grasps : int
         At most this many grasps are returned.
+    approach_sampling : {"both", "surface", "top"}
+        Where the hands' approaches come from.  ``"surface"``: the thesis's AGILE, approaches in
+        the plane orthogonal to each local frame's curvature axis (mostly along the surface
+        normal).  ``"top"``: approaches along ``-up`` (tilted by ``top_tilt_deg`` in the closing
+        plane), closing across the item's local minor horizontal extent
+        (:mod:`graspkit.agile.topdown`): a pick from a tote, where tilted 35 cm fingers hit the
+        walls.  ``"both"`` (default): the union, ranked together.
+    top_spacing : float
+        The top-down hands start at the highest sample of each horizontal cell of this side (m).
+    top_yaws : int
+        Closing directions per top-down sample, ``180 / top_yaws`` degrees apart, the first
+        across the local minor extent.
+    top_tilt_deg : float
+        Also try top-down approaches tilted by this angle both ways in the closing plane
+        (degrees, in [0, 90); 0: straight down only).
+    pinch_fallback : bool
+        When no hand is left (none found, or every one's swept tool hits the obstacles) or the
+        best one's ``p_success`` is below ``pinch_below``, try top-down pinches into the item
+        (:mod:`graspkit.agile.pinch`, the thesis's practice on cloth, gloves and bags), ranked by
+        the soft pinch model, and return them when the best pinch's ``p_success`` beats the best
+        hand's; ``info["fallback"]`` says so.  False: the hands alone.
+    pinch_below : float
+        The best hand's ``p_success`` under which pinches are tried (in [0, 1]).
     """
 
     num_samples: int = 2000
+    sample_spacing: float | None = 0.006
     voxel_size: float | None = 0.003
     hand_voxel_size: float | None = 0.005
     normals_k: int = 12
@@ -245,6 +274,12 @@ class DetectParams:
     workspace: Any = None
     max_approach_angle_deg: float | None = 90.0
     max_grasps: int = 200
+    approach_sampling: str = "both"
+    top_spacing: float = 0.01
+    top_yaws: int = 4
+    top_tilt_deg: float = 0.0
+    pinch_fallback: bool = True
+    pinch_below: float = 0.5
 
     def __post_init__(self) -> None:
         _int_at_least(self, "num_samples", 1)
@@ -252,8 +287,19 @@ class DetectParams:
         _int_at_least(self, "max_grasps", 1)
         if self.voxel_size is not None:
             _positive(self, "voxel_size")
+        if self.sample_spacing is not None:
+            _positive(self, "sample_spacing")
         if self.hand_voxel_size is not None:
             _positive(self, "hand_voxel_size")
+        if self.approach_sampling not in ("both", "surface", "top"):
+            raise InvalidParameterError(
+                f"approach_sampling must be 'both', 'surface' or 'top', got {self.approach_sampling!r}")
+        _positive(self, "top_spacing")
+        _int_at_least(self, "top_yaws", 1)
+        if not 0 <= self.pinch_below <= 1:
+            raise InvalidParameterError(f"pinch_below must be in [0, 1], got {self.pinch_below!r}")
+        if not 0 <= self.top_tilt_deg < 90:
+            raise InvalidParameterError(f"top_tilt_deg must be in [0, 90), got {self.top_tilt_deg!r}")
         if self.antipodal_filter not in ("none", "half", "full"):
             raise InvalidParameterError(
                 f"antipodal_filter must be 'none', 'half' or 'full', got {self.antipodal_filter!r}")
