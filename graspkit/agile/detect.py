@@ -210,8 +210,10 @@ def find_hands(
                                obstacles=obs)
     if "top" in modes:
         top = top_samples(frames.points[frames.valid], up, dp.top_spacing)
+        cp = candidate_params or CandidateParams()
         tf = top_frames(frames.points[frames.valid][top], pts, up, radius=max(gripper.max_opening, 0.02),
-                        num_yaws=dp.top_yaws, tree=tree)
+                        num_yaws=dp.top_yaws, max_width=gripper.max_opening, band=cp.init_bite, tree=tree)
+        tf = tf.take(np.flatnonzero(tf.valid))
         t = np.radians(dp.top_tilt_deg)
         tilts = np.array([0.0]) if t == 0 else np.array([0.0, -t, t])
         th = generate_hands(hpts, tf, gripper, candidate_params, normals=hnrm, antipodal=ap, tree=htree,

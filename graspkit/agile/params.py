@@ -254,8 +254,9 @@ class DetectParams:
         Also try top-down approaches tilted by this angle both ways in the closing plane
         (degrees, in [0, 90); 0: straight down only).
     pinch_fallback : bool
-        When no hand is left (none found, or every one's swept tool hits the obstacles) or the
-        best one's ``p_success`` is below ``pinch_below``, try top-down pinches into the item
+        When no hand is left (none found, or every one's swept tool hits the obstacles) or, with
+        ``obstacles`` given (a pick from a tote), the best one's ``p_success`` is below
+        ``pinch_below``, try top-down pinches into the item
         (:mod:`graspkit.agile.pinch`, the thesis's practice on cloth, gloves and bags), ranked by
         the soft pinch model, and return them when the best pinch's ``p_success`` beats the best
         hand's; ``info["fallback"]`` says so.  False: the hands alone.

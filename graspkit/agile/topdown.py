@@ -7,9 +7,12 @@ These frames add hands that come from above:
 
 1. the samples are grouped by their cell of side ``spacing`` in the plane orthogonal to ``up``;
    the highest sample of each cell (the first surface a hand from above meets) is kept;
-2. around each kept sample, the points within ``radius`` give the horizontal covariance (one
-   radius search and ``bincount`` sums over all samples); its minor axis is the narrow side of
-   the item there;
+2. around each kept sample, the points within ``radius`` and no more than ``band`` below it
+   (the material a hand from above closes on first) give the horizontal covariance (one radius
+   search and ``bincount`` sums over all samples); its minor axis is the narrow side of the item
+   there.  Where that side is too wide for the opening (a standard deviation above
+   ``max_width / sqrt(12)``, that of a bar exactly ``max_width`` wide, times 1.2), as on a
+   table or a tote floor, the fingers would land on the material: the sample gets no frame;
 3. each sample gets ``num_yaws`` closing directions in the horizontal plane, starting at the
    minor axis and ``pi / num_yaws`` apart, as frames whose normal is ``up`` and whose binormal is
    the closing direction.  :func:`graspkit.agile.candidates.generate_hands` at ``theta = 0``
@@ -56,7 +59,7 @@ def top_samples(points: np.ndarray, up: np.ndarray, spacing: float) -> np.ndarra
 
 
 def top_frames(samples: np.ndarray, points: np.ndarray, up: np.ndarray, *, radius: float, num_yaws: int,
-               tree: cKDTree | None = None) -> LocalFrames:
+               max_width: float, band: float, tree: cKDTree | None = None) -> LocalFrames:
     """Frames of the top-down hands around ``samples``, ``num_yaws`` per sample.
 
     Parameters
@@ -71,6 +74,10 @@ def top_frames(samples: np.ndarray, points: np.ndarray, up: np.ndarray, *, radiu
         Neighbourhood of the extent (m).
     num_yaws : int
         Closing directions per sample, the first along the minor horizontal axis.
+    max_width : float
+        The hand's opening (m).
+    band : float
+        Depth below the sample of the material that counts (m).
     tree : cKDTree, optional
         A KD-tree of ``points`` to reuse.
 
@@ -78,7 +85,8 @@ def top_frames(samples: np.ndarray, points: np.ndarray, up: np.ndarray, *, radiu
     -------
     LocalFrames
         ``S * num_yaws`` frames, sample-major: normal ``up``, binormal the closing direction,
-        axis ``binormal x up``; curvatures zero; a sample with fewer than 3 neighbours is invalid.
+        axis ``binormal x up``; curvatures zero; a sample with fewer than 3 neighbours in the
+        band, or one too wide across, is invalid.
     """
     sp = np.asarray(samples, dtype=np.float64).reshape(-1, 3)
     u = np.asarray(up, dtype=np.float64)
@@ -88,6 +96,8 @@ def top_frames(samples: np.ndarray, points: np.ndarray, up: np.ndarray, *, radiu
     pairs = cKDTree(sp).sparse_distance_matrix(tree, radius, output_type="ndarray")
     row, col = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
     d = np.asarray(points, dtype=np.float64)[col] - sp[row]
+    near = d @ u >= -band
+    row, d = row[near], d[near]
     a, b = d @ u1, d @ u2
     n = np.bincount(row, minlength=s).astype(np.float64)
     safe = np.maximum(n, 1.0)
@@ -101,7 +111,9 @@ def top_frames(samples: np.ndarray, points: np.ndarray, up: np.ndarray, *, radiu
     c = c.reshape(-1, 3)
     normals = np.broadcast_to(u, c.shape).copy()
     axes = np.cross(c, u)
-    valid = np.repeat(n >= 3, num_yaws)
+    minor_var = 0.5 * (saa + sbb) - np.sqrt((0.5 * (saa - sbb)) ** 2 + sab ** 2)
+    narrow = np.sqrt(np.maximum(minor_var, 0.0)) <= 1.2 * max_width / np.sqrt(12.0)
+    valid = np.repeat((n >= 3) & narrow, num_yaws)
     return LocalFrames(np.repeat(sp, num_yaws, axis=0), normals, axes, c, np.zeros((len(c), 2)), valid)
 
 
