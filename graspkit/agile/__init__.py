@@ -147,15 +147,17 @@ def _pinch_fallback(res: AgileResult, spec: GripperSpec, opts: Any, up: np.ndarr
                     max_grasps: int, early: dict[str, int], best: float) -> Grasps:
     """The top-down pinches of :mod:`.pinch` ranked by the soft pinch model, when the best one's
     ``p_success`` beats ``best`` (the best hand's); else the hands (or the empty result) as they are."""
-    from .pinch import pinch_grasps
+    from .pinch import pinch_grasps, support_height
 
     why = str(res.grasps.reason) if not len(res.grasps) else f"the best hand's p_success is {best:.2f}"
+    floor = None if opts.obstacles is None else support_height(res.search.points, opts.obstacles.points, up)
     pool = pinch_grasps(res.search.points, spec, up=up, imprecision=opts.imprecision, rng=rng,
-                        max_grasps=max_grasps, reason=why)
+                        max_grasps=max_grasps, reason=why, floor_height=floor)
     if not len(pool):
         return res.grasps
     pool.info = {**{k: v for k, v in res.grasps.info.items() if k not in ("reason", "dropped")}, **pool.info}
-    out = finish_pool(pool, res.search.points, spec, opts, up=up, rng=rng, max_grasps=max_grasps, soft=True)
+    out = finish_pool(pool, res.search.points, spec, opts, up=up, rng=rng, max_grasps=max_grasps, soft=True,
+                      floor_height=floor)
     if not len(out) or float(out.meta["p_success"][0]) <= best:
         return res.grasps
     return out

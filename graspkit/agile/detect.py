@@ -276,6 +276,21 @@ def _drop_colliding(hands: Hands, kept: np.ndarray, gripper: GripperSpec, obstac
     return out, {name: int((hits.reason == code).sum()) for code, name in REASON_NAMES.items()}
 
 
+def _distinct(poses: np.ndarray, distance: float) -> np.ndarray:
+    """Indices (sorted) of the first of each group of nearly identical poses, in their order.
+
+    Two poses are one group when their centres fall in the same cube of side ``distance`` (m)
+    and their approach and axis directions in the same cell of a 0.25 grid of the unit vector's
+    components (about 15 degrees); the closing direction's sign does not count (the fingers
+    are symmetric), so the axis enters up to its sign too.
+    """
+    ax = poses[:, :3, 1] * np.where(poses[:, :3, 1] @ np.array([0.57, 0.577, 0.583]) < 0, -1.0, 1.0)[:, None]
+    key = np.concatenate([np.floor(poses[:, :3, 3] / distance), np.round(poses[:, :3, 2] / 0.25),
+                          np.round(ax / 0.25)], axis=1).astype(np.int64)
+    _, first = np.unique(key, axis=0, return_index=True)
+    return np.sort(first)
+
+
 def _workspace(ws: Any) -> tuple[np.ndarray, np.ndarray]:
     arr = np.asarray(ws, dtype=np.float64)
     if arr.shape != (2, 3) or not np.isfinite(arr).all() or np.any(arr[0] > arr[1]):
@@ -350,6 +365,7 @@ def detect(
         kept &= hands.approaches @ (-up) >= np.cos(np.radians(dp.max_approach_angle_deg)) - 1e-9
     svm = np.full(m, -np.inf)
     pre = np.flatnonzero(kept)
+    info["n_classified"] = int(len(pre))
     if len(pre):
         svm[pre] = model.decision_function(hand_descriptors(hands.take(pre), desc_p))
     t1 = time.perf_counter()
@@ -377,6 +393,8 @@ def detect(
         is_rep[hs.representative] = True
         n_in[hs.handle_id >= 0] = hs.n_inliers[hs.handle_id[hs.handle_id >= 0]]
     order = np.lexsort((-score, ~is_rep))
+    if dp.dedupe_distance is not None:  # the best of nearly identical hands only
+        order = order[_distinct(hands.poses[idx[order]], dp.dedupe_distance)]
     order = order[:dp.max_grasps]
     sel = idx[order]
     handle_id = np.where(is_rep[order], hs.handle_id[order], -1) if len(hs) else np.full(len(order), -1)

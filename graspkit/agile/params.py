@@ -238,6 +238,10 @@ class DetectParams:
         it for a cloud without a support, or pass the true ``up`` of a camera-framed cloud).
     max_grasps : int
         At most this many grasps are returned.
+    dedupe_distance : float or None
+        Of hands whose centres share a cube of this side (m) and whose approach and axis agree
+        to about 15 degrees, only the best ranked is returned (neighbouring samples find nearly
+        the same hand); None returns them all.
     approach_sampling : {"both", "surface", "top"}
         Where the hands' approaches come from.  ``"surface"``: the thesis's AGILE, approaches in
         the plane orthogonal to each local frame's curvature axis (mostly along the surface
@@ -265,7 +269,7 @@ class DetectParams:
     """
 
     num_samples: int = 2000
-    sample_spacing: float | None = 0.006
+    sample_spacing: float | None = 0.008
     voxel_size: float | None = 0.003
     hand_voxel_size: float | None = 0.005
     normals_k: int = 12
@@ -275,6 +279,7 @@ class DetectParams:
     workspace: Any = None
     max_approach_angle_deg: float | None = 90.0
     max_grasps: int = 200
+    dedupe_distance: float | None = 0.005
     approach_sampling: str = "both"
     top_spacing: float = 0.01
     top_yaws: int = 4
@@ -296,6 +301,8 @@ class DetectParams:
             raise InvalidParameterError(
                 f"approach_sampling must be 'both', 'surface' or 'top', got {self.approach_sampling!r}")
         _positive(self, "top_spacing")
+        if self.dedupe_distance is not None:
+            _positive(self, "dedupe_distance")
         _int_at_least(self, "top_yaws", 1)
         if not 0 <= self.pinch_below <= 1:
             raise InvalidParameterError(f"pinch_below must be in [0, 1], got {self.pinch_below!r}")

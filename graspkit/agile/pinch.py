@@ -24,11 +24,30 @@ from ..grippers import GripperSpec
 from ..robust import soft_pinch
 from ..transforms import orthonormal_axis
 
-__all__ = ["pinch_grasps"]
+__all__ = ["pinch_grasps", "support_height"]
+
+
+def support_height(points: np.ndarray, obstacles: np.ndarray | None, up: np.ndarray) -> float | None:
+    """Height along ``up`` of the support under the item: the median of the obstacle points inside
+    the item's footprint (grown by 1 cm) and no higher than 5 mm above its lowest point; None
+    without such points (the soft pinch model then takes the segment's lowest points)."""
+    if obstacles is None or not len(obstacles):
+        return None
+    from .topdown import horizontal_basis
+
+    u1, u2 = horizontal_basis(up)
+    proj = np.column_stack([points @ u1, points @ u2])
+    lo, hi = proj.min(0) - 0.01, proj.max(0) + 0.01
+    obs = np.asarray(obstacles, dtype=np.float64)
+    op = np.column_stack([obs @ u1, obs @ u2])
+    h = obs @ up
+    under = np.all((op >= lo) & (op <= hi), axis=1) & (h <= (points @ up).min() + 0.005)
+    return float(np.median(h[under])) if under.any() else None
 
 
 def pinch_grasps(points: np.ndarray, gripper: GripperSpec, *, up: np.ndarray, imprecision: Any,
-                 rng: np.random.Generator, max_grasps: int, reason: str) -> Grasps:
+                 rng: np.random.Generator, max_grasps: int, reason: str,
+                 floor_height: float | None = None) -> Grasps:
     """Top-down pinch grasps on ``points`` (m), at most ``max_grasps``, best spot first.
 
     Parameters
@@ -46,6 +65,9 @@ def pinch_grasps(points: np.ndarray, gripper: GripperSpec, *, up: np.ndarray, im
     max_grasps : int
     reason : str
         Why the hand search left nothing (kept in ``info["fallback_reason"]``).
+    floor_height : float, optional
+        Height of the support along ``up`` (m; :func:`support_height` reads it from the
+        obstacles); None: the segment's lowest points.
 
     Returns
     -------
@@ -55,7 +77,8 @@ def pinch_grasps(points: np.ndarray, gripper: GripperSpec, *, up: np.ndarray, im
         ``svm_value`` NaN, ``antipodal`` 0, ``sample`` -1) plus ``pinch_depth`` (m);
         ``info["fallback"] = "pinch"``.
     """
-    sp = soft_pinch(points, gripper, up=up, imprecision=imprecision, rng=rng)
+    sp = soft_pinch(points, gripper, up=up, imprecision=imprecision, rng=rng,
+                    floor_height=floor_height)
     n = min(len(sp.positions), int(max_grasps))
     u = np.asarray(up, dtype=np.float64)
     e1 = orthonormal_axis(u)
