@@ -132,7 +132,8 @@ def run_agile(
                  descriptor_params=dsp, handle_params=hp, detect_params=dp, obstacles=opts.obstacles)
     early = dict(res.grasps.info.get("dropped", {}))
     if len(res.grasps):
-        res.grasps = finish_pool(res.grasps, res.search.points, spec, opts, up=upv, rng=gen,
+        # ranked on the cloud the hands were searched in (the 5 mm one): what the hands were checked against
+        res.grasps = finish_pool(res.grasps, res.search.hand_points, spec, opts, up=upv, rng=gen,
                                  max_grasps=dp.max_grasps, soft=bool(opts.soft))
     best = float(res.grasps.meta["p_success"][0]) if len(res.grasps) and "p_success" in res.grasps.meta else 0.0
     weak = opts.obstacles is not None and best < dp.pinch_below  # in a tote, a weak hand loses to a pinch
