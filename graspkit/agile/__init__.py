@@ -136,8 +136,10 @@ def run_agile(
         res.grasps = finish_pool(res.grasps, res.search.hand_points, spec, opts, up=upv, rng=gen,
                                  max_grasps=dp.max_grasps, soft=bool(opts.soft))
     best = float(res.grasps.meta["p_success"][0]) if len(res.grasps) and "p_success" in res.grasps.meta else 0.0
-    weak = opts.obstacles is not None and best < dp.pinch_below  # in a tote, a weak hand loses to a pinch
-    if dp.pinch_fallback and (not len(res.grasps) or weak):
+    # in a tote (obstacles known): no hand left, or a steep one with a low chance, loses to a pinch
+    steep = bool(len(res.grasps)) and res.grasps.approaches[0] @ -upv < np.cos(np.radians(dp.pinch_tilt_deg))
+    weak = not len(res.grasps) or (best < dp.pinch_below and steep)
+    if dp.pinch_fallback and opts.obstacles is not None and weak:
         res.grasps = _pinch_fallback(res, spec, opts, upv, gen, dp.max_grasps, early, best)
     late = res.grasps.info.get("dropped", {})
     res.grasps.info["dropped"] = {k: early.get(k, 0) + late.get(k, 0) for k in sorted({*early, *late})}

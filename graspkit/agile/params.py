@@ -258,14 +258,16 @@ class DetectParams:
         Also try top-down approaches tilted by this angle both ways in the closing plane
         (degrees, in [0, 90); 0: straight down only).
     pinch_fallback : bool
-        When no hand is left (none found, or every one's swept tool hits the obstacles) or, with
-        ``obstacles`` given (a pick from a tote), the best one's ``p_success`` is below
-        ``pinch_below``, try top-down pinches into the item
+        With ``obstacles`` given (a pick from a tote): when no hand is left (none found, or every
+        one's swept tool hits the obstacles), or the best one comes more than ``pinch_tilt_deg``
+        off ``-up`` with a ``p_success`` below ``pinch_below``, try top-down pinches into the item
         (:mod:`graspkit.agile.pinch`, the thesis's practice on cloth, gloves and bags), ranked by
         the soft pinch model, and return them when the best pinch's ``p_success`` beats the best
         hand's; ``info["fallback"]`` says so.  False: the hands alone.
     pinch_below : float
-        The best hand's ``p_success`` under which pinches are tried (in [0, 1]).
+        See ``pinch_fallback`` (in [0, 1]).
+    pinch_tilt_deg : float
+        See ``pinch_fallback`` (degrees, in [0, 180]).
     """
 
     num_samples: int = 2000
@@ -286,6 +288,7 @@ class DetectParams:
     top_tilt_deg: float = 0.0
     pinch_fallback: bool = True
     pinch_below: float = 0.5
+    pinch_tilt_deg: float = 60.0
 
     def __post_init__(self) -> None:
         _int_at_least(self, "num_samples", 1)
@@ -306,6 +309,8 @@ class DetectParams:
         _int_at_least(self, "top_yaws", 1)
         if not 0 <= self.pinch_below <= 1:
             raise InvalidParameterError(f"pinch_below must be in [0, 1], got {self.pinch_below!r}")
+        if not 0 <= self.pinch_tilt_deg <= 180:
+            raise InvalidParameterError(f"pinch_tilt_deg must be in [0, 180], got {self.pinch_tilt_deg!r}")
         if not 0 <= self.top_tilt_deg < 90:
             raise InvalidParameterError(f"top_tilt_deg must be in [0, 90), got {self.top_tilt_deg!r}")
         if self.antipodal_filter not in ("none", "half", "full"):

@@ -49,7 +49,8 @@ def test_reproducible_and_sample_count(handle_cylinder) -> None:
     b = plan_agile(pts, rng=3, num_samples=150)
     c = plan_agile(pts, rng=4, num_samples=150)
     np.testing.assert_array_equal(a.poses, b.poses)
-    assert a.info["n_samples"] == 150
+    assert a.info["n_samples"] <= 150  # at most one per 8 mm cube
+    assert plan_agile(pts, rng=3, num_samples=150, sample_spacing=None).info["n_samples"] == 150
     assert len(a) != len(c) or not np.array_equal(a.poses, c.poses)
 
 
