@@ -210,6 +210,9 @@ def find_hands(
                                obstacles=obs)
     if "top" in modes:
         top = top_samples(frames.points[frames.valid], up, dp.top_spacing)
+        cap = max(dp.num_samples // 8, 1)  # a whole scene (a table) has many columns: an even share of them
+        if len(top) > cap:
+            top = np.sort(rng.choice(top, cap, replace=False))
         cp = candidate_params or CandidateParams()
         tf = top_frames(frames.points[frames.valid][top], pts, up, radius=max(gripper.max_opening, 0.02),
                         num_yaws=dp.top_yaws, max_width=gripper.max_opening, band=cp.init_bite, tree=tree)

@@ -250,10 +250,11 @@ class DetectParams:
         (:mod:`graspkit.agile.topdown`): a pick from a tote, where tilted 35 cm fingers hit the
         walls.  ``"both"`` (default): the union, ranked together.
     top_spacing : float
-        The top-down hands start at the highest sample of each horizontal cell of this side (m).
+        The top-down hands start at the highest sample of each horizontal cell of this side (m),
+        in at most ``num_samples // 8`` cells (drawn with ``rng`` when there are more).
     top_yaws : int
         Closing directions per top-down sample, ``180 / top_yaws`` degrees apart, the first
-        across the local minor extent.
+        across the local minor extent (default 2: across and along it).
     top_tilt_deg : float
         Also try top-down approaches tilted by this angle both ways in the closing plane
         (degrees, in [0, 90); 0: straight down only).
@@ -284,7 +285,7 @@ class DetectParams:
     dedupe_distance: float | None = 0.005
     approach_sampling: str = "both"
     top_spacing: float = 0.01
-    top_yaws: int = 4
+    top_yaws: int = 2
     top_tilt_deg: float = 0.0
     pinch_fallback: bool = True
     pinch_below: float = 0.5
