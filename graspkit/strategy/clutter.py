@@ -62,6 +62,7 @@ from ..haf.params import grid_for_area
 from ..workspace import Tote
 from .._validate import as_rng, check_up, support_reason
 from .clutter_params import CLUTTER_PLANNERS, ClutterParams
+from .clutter_pile import PileMap
 from .clutter_rank import judge_block
 from .clutter_segment import Surface, extract_surfaces, remove_background
 from .clutter_topdown import topdown_candidates
@@ -113,7 +114,7 @@ def _grippers(params: ClutterParams, gripper: GripperSpec) -> list[GripperSpec]:
 
 def _tag(grasps: Grasps, *, planner: str, gripper: str, surface: int, kind: str, n_points: int,
          support: Support, extent: tuple[np.ndarray, float] | None = None,
-         deferred: bool | np.ndarray = False) -> Grasps:
+         deferred: bool | np.ndarray = False, above: np.ndarray | None = None) -> Grasps:
     m = len(grasps)
     centre = np.tile(extent[0], (m, 1)) if extent is not None else grasps.positions.copy()
     radius = np.full(m, extent[1] if extent is not None else 0.0)
@@ -130,6 +131,7 @@ def _tag(grasps: Grasps, *, planner: str, gripper: str, surface: int, kind: str,
         "surface_center": centre,
         "surface_radius": radius,
         "deferred": np.broadcast_to(np.asarray(deferred, dtype=bool), (m,)).copy(),
+        "above": np.zeros(m) if above is None else np.asarray(above, dtype=np.float64),
     })
     return Grasps(grasps.poses, grasps.scores, grasps.widths, method=planner, gripper=gripper, meta=meta)
 
@@ -152,6 +154,20 @@ def clutter_score(grasps: Grasps, params: ClutterParams) -> np.ndarray:
     return params.weight_score * norm + params.weight_height * hrel + prior
 
 
+def _banned_faces(c: Cloud, surfaces: list[Surface], avoid_pos: np.ndarray, avoid_grip: np.ndarray,
+                  radius: float) -> dict[tuple[int, int], set[str]]:
+    """Grippers ruled out per face (cluster, shape group): those that failed within ``radius`` of
+    any piece of the face.  A porous or heavy item's face stays the same item after a failed try,
+    even where what lies on it cuts it into pieces."""
+    out: dict[tuple[int, int], set[str]] = {(s.cluster, s.group): set() for s in surfaces}
+    if not len(avoid_pos):
+        return out
+    for surf in surfaces:  # one query per surface
+        near = np.isfinite(cKDTree(c.points[surf.indices]).query(avoid_pos, distance_upper_bound=radius)[0])
+        out[(surf.cluster, surf.group)] |= {str(x) for x in avoid_grip[near]}
+    return out
+
+
 def _rank(grasps: Grasps, params: ClutterParams) -> Grasps:
     """Robust: p_success + weight_clutter x clutter score; nominal: the clutter score; deferred last."""
     if not len(grasps):
@@ -162,6 +178,8 @@ def _rank(grasps: Grasps, params: ClutterParams) -> Grasps:
     else:
         score = base
     score = score - params.defer_penalty * np.asarray(grasps.meta["deferred"], dtype=bool)
+    above = np.asarray(grasps.meta["above"], dtype=np.float64)
+    score = score - params.cover_weight * np.clip((above - params.cover_tolerance) / params.cover_span, 0.0, 1.0)
     out = Grasps(grasps.poses, score, grasps.widths, method=grasps.method, gripper=grasps.gripper,
                  meta=grasps.meta, info=grasps.info)
     return out.sorted()
@@ -209,6 +227,7 @@ class _Judge:
         self.parts: list[Grasps] = []
         self.dropped: dict[str, int] = {}
         self.floor = -support.offset * float(support.normal @ up)
+        self.pile = PileMap(self.fg_pts, support.normal, support.offset, radius=params.cover_radius)
 
     def _near_items(self, grasps: Grasps) -> np.ndarray:
         """Grasps whose tool point has an item point within ``contact_radius`` (never the floor)."""
@@ -243,7 +262,9 @@ class _Judge:
             rows = np.asarray(judged.meta["_row"], dtype=np.intp)
             if isinstance(tag.get("deferred"), np.ndarray):
                 tag["deferred"] = tag["deferred"][rows]
-            self.parts.append(_tag(judged, gripper=g.name, support=self.support, **tag))
+            back = 0.0 if g.is_suction else self.params.pinch_depth  # the fingertips' pinch below the top
+            above = self.pile.above(judged.positions - back * judged.poses[:, :3, 2])
+            self.parts.append(_tag(judged, gripper=g.name, support=self.support, above=above, **tag))
 
 
 def run_clutter(
@@ -294,22 +315,26 @@ def run_clutter(
         surfaces = extract_surfaces(c, up=upv, params=params, rng=gen, foreground=fg, support_heights=support.heights)
         timings["surfaces"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        clusters = {}
+        face_banned = _banned_faces(c, surfaces, avoid_pos, avoid_grip, params.avoid_radius)
+        clusters: dict[int, list[np.ndarray]] = {}
+        groups: dict[tuple[int, int], list[np.ndarray]] = {}
         for surf in surfaces:
             clusters.setdefault(surf.cluster, []).append(surf.indices)
+            groups.setdefault((surf.cluster, surf.group), []).append(surf.indices)
         for k, surf in enumerate(surfaces):  # one loop per extracted surface
             seg = Cloud(c.points[surf.indices], viewpoint=c.viewpoint)
             centre = seg.points.mean(axis=0)
             extent = (centre, float(np.percentile(np.linalg.norm(seg.points - centre, axis=1), 95)))
             mates = c.points[np.concatenate(clusters[surf.cluster])]
             item = mates[np.linalg.norm(mates - centre, axis=1) <= extent[1] + params.max_item_radius]
+            # the whole face this piece is part of (an item's top cut into pieces by what lies on it):
+            # suction's centre of mass and mass come from the whole face, not the piece
+            face = groups[(surf.cluster, surf.group)]
+            if len(face) > 1:
+                item = np.concatenate([item, c.points[np.concatenate(face)]])
             shape = {"plane": "plane", "cylinder": "cylinder"}.get(surf.kind, "auto")
-            banned: set[str] = set()
-            deferred = False
-            if len(avoid_pos):
-                near = np.isfinite(cKDTree(seg.points).query(avoid_pos, distance_upper_bound=params.avoid_radius)[0])
-                banned = {str(x) for x in avoid_grip[near]}
-                deferred = bool(near.any())
+            banned = face_banned[(surf.cluster, surf.group)]
+            deferred = bool(banned)
             for g in specs if "cna" in params.planners else ():
                 if g.name in banned:
                     continue

@@ -105,6 +105,12 @@ class ClutterParams:
         Subtracted from the clutter score of the other grippers' grasps on such a surface: they
         are tried after every other item (the second priority without risking two failures in a
         row on an item neither gripper can lift).
+    cover_radius, cover_tolerance, cover_span, cover_weight : float
+        The top of the pile first (:mod:`graspkit.strategy.clutter_pile`): a grasp whose
+        neighbourhood (the item points within ``cover_radius``, 3 cm, across ``up``) rises more than
+        ``cover_tolerance`` (1 cm: a tilted face's own slope, sensor noise) above it loses up to
+        ``cover_weight`` (0.5) of its rank, reached ``cover_span`` (4 cm) higher: the item under or
+        beside a taller one waits.
     cna_params, haf_params, agile_params : dict
         Extra keyword arguments for each planner.  HAF gets a grid over the whole tote (its
         ``search_area`` = the tote's floor); AGILE gets ``max_approach_angle_deg=45``.
@@ -155,6 +161,10 @@ class ClutterParams:
     avoid: tuple[tuple[tuple[float, float, float], str], ...] = ()
     avoid_radius: float = 0.03
     defer_penalty: float = 2.0
+    cover_radius: float = 0.03
+    cover_tolerance: float = 0.01
+    cover_span: float = 0.04
+    cover_weight: float = 0.5
     cna_params: Mapping[str, Any] = field(default_factory=dict)
     haf_params: Mapping[str, Any] = field(default_factory=dict)
     agile_params: Mapping[str, Any] = field(default_factory=dict)
@@ -185,7 +195,8 @@ class ClutterParams:
         for name, lo, hi in (("support_tilt_deg", 1.0, 45.0), ("min_support_extent", 0.01, 5.0),
                              ("floor_step", 0.0, 0.1), ("min_step_extent", 0.01, 5.0), ("min_wall_height", 0.0, 1.0), ("max_height", 0.01, 5.0),
                              ("weight_clutter", 0.0, 10.0), ("max_item_radius", 0.0, 0.5),
-                             ("contact_radius", 0.001, 0.1)):
+                             ("contact_radius", 0.001, 0.1), ("cover_radius", 0.0, 0.2),
+                             ("cover_tolerance", 0.0, 0.2), ("cover_span", 0.001, 0.5), ("cover_weight", 0.0, 10.0)):
             v = getattr(self, name)
             if not np.isfinite(v) or not lo <= v <= hi:
                 raise InvalidParameterError(f"ClutterParams.{name} must be in [{lo}, {hi}], got {v!r}")

@@ -11,8 +11,10 @@ Every candidate block (one planner, one gripper, one surface) goes through two s
    by reason (``fingers``, ``cup``, ``body``, ``wall``).
 2. **Chance of success.**  :func:`graspkit.robust.p_success` under ``imprecision`` writes
    ``meta["p_success"]``.  Suction sees the item's neighbourhood (the surface's cluster within
-   ``max_item_radius`` of the surface); two fingers see the whole foreground as the item and the
-   whole frame as obstacles, at every perturbed pose.
+   ``max_item_radius`` of the surface, and the whole face the surface is a piece of), and its
+   chance is multiplied by the share of perturbed poses whose swept cup and wrist clear the rest of
+   the frame and the walls; two fingers see the whole foreground as the item and the whole frame as
+   obstacles, at every perturbed pose.
 
 References
 ----------
@@ -29,7 +31,8 @@ import numpy as np
 from ..collision import REASON_NAMES, ObstacleIndex, SweepParams, Walls, swept_collisions
 from ..grasp import Grasps
 from ..grippers import GripperSpec
-from ..robust import p_success
+from ..robust import p_success, perturbations
+from ..robust.fingers import perturbed_poses
 from .clutter_params import ClutterParams
 
 __all__ = ["judge_block", "REASON_NAMES"]
@@ -81,4 +84,10 @@ def judge_block(grasps: Grasps, gripper: GripperSpec, item_points: np.ndarray, i
                     walls=None if gripper.is_suction else walls, imprecision=params.imprecision,
                     samples=params.samples, rng=rng, up=up, floor_height=floor_height, sweep=sweep, mass=mass,
                     soft=soft and not gripper.is_suction)
-    return kept.with_meta(p_success=res["p_success"]), dropped
+    ps = res["p_success"]
+    if gripper.is_suction:  # the cup's own chance ignores the neighbours: clear them at every perturbed pose too
+        dp, dR = perturbations(params.imprecision, params.samples, rng)
+        pert = perturbed_poses(kept.poses, dp, dR)
+        clear = ~swept_collisions(pert, gripper, index, walls=walls, params=sweep).hit.reshape(len(kept), -1)
+        ps = ps * clear.mean(axis=1)
+    return kept.with_meta(p_success=ps), dropped

@@ -46,6 +46,9 @@ class Surface:
         Highest point of the surface above the floor (m), the 95th percentile.
     n_voxels : int
         Surface size in voxels.
+    group : int
+        Shape the surface is a connected piece of: the pieces of one plane or cylinder of a cluster
+        share it (an item's face cut into pieces by what lies on it is one group); -1 when unknown.
     """
 
     indices: np.ndarray
@@ -53,6 +56,7 @@ class Surface:
     cluster: int
     top: float
     n_voxels: int
+    group: int = -1
 
 
 def heights(points: np.ndarray, up: np.ndarray, params: ClutterParams) -> np.ndarray:
@@ -140,7 +144,8 @@ def extract_surfaces(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), params: C
     normals = None
     if params.cylinders:
         normals, _ = estimate_normals(vp, k=12, viewpoint=None, orient_to=tuple(upv))
-    pieces: list[tuple[np.ndarray, str, int]] = []  # (voxel indices, kind, cluster)
+    pieces: list[tuple[np.ndarray, str, int, int]] = []  # (voxel indices, kind, cluster, shape group)
+    group = -1
     for c in range(int(clusters.max()) + 1 if len(clusters) else 0):  # one loop per cluster
         cv = np.flatnonzero(clusters == c)
         left = np.ones(len(cv), dtype=bool)
@@ -172,15 +177,17 @@ def extract_surfaces(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), params: C
         for mask, kind in shapes:
             members = cv[mask]
             sub_lab = euclidean_clusters(vp[members], params.cluster_tolerance, params.min_surface_points)
+            group += 1
             for s in range(int(sub_lab.max()) + 1 if len(sub_lab) else 0):
-                pieces.append((members[sub_lab == s], kind, c))
+                pieces.append((members[sub_lab == s], kind, c, group))
     surfaces = []
     h_vox = support_heights(vp) if support_heights is not None else heights(vp, upv, params)
-    for members, kind, c in pieces:
+    for members, kind, c, group in pieces:
         sel = np.zeros(len(vp), dtype=bool)
         sel[members] = True
         rows = np.flatnonzero(sel[inv])
         surfaces.append(Surface(indices=idx[rows], kind=kind, cluster=int(c),
-                                top=float(np.percentile(h_vox[members], 95)), n_voxels=len(members)))
+                                top=float(np.percentile(h_vox[members], 95)), n_voxels=len(members),
+                                group=group))
     surfaces.sort(key=lambda s: -s.top)
     return surfaces[: params.max_surfaces]

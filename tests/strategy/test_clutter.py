@@ -90,9 +90,11 @@ def test_plan_grasps_clutter_ranks_grasps_over_both_items() -> None:
     assert np.all(np.diff(grasps.scores) <= 1e-12)
     assert "cna+vacuum" in set(grasps.meta["source"]) and set(grasps.meta["source"]) <= {"cna+vacuum", "topdown+vacuum"}
     assert set(grasps.meta["surface"]) == {0, 1}
-    # the higher box is ranked first; grasps sit on the box tops and approach downwards
-    assert grasps.positions[0, 2] == pytest.approx(0.11, abs=0.005)
+    # the best grasp sits on a box top; all approach downwards
+    assert min(abs(grasps.positions[0, 2] - 0.11), abs(grasps.positions[0, 2] - 0.06)) < 0.005
     assert np.all(grasps.approaches[:, 2] < -0.9)
+    # nothing rises beside either box top: no grasp is held back as covered
+    assert np.all(grasps.meta["above"] < 0.01)
     assert grasps.info["timings"]["total"] > 0
 
 
@@ -178,3 +180,41 @@ def test_failed_spot_rules_out_its_gripper_on_that_surface() -> None:
     assert again.meta["deferred"][on].all() and not again.meta["deferred"][~on].any()
     # the other surface comes first now
     assert again.meta["surface"][0] != surf
+
+
+def _stack(rng: np.random.Generator) -> np.ndarray:
+    """The ARC tote's floor and a wall, a large flat box (20 x 16 cm, 4 cm high) and a small box on it."""
+    floor = np.c_[rng.uniform(-0.3, 0.3, (6000, 2)) * [1.0, 0.65], np.zeros(6000)]
+    wall = np.c_[np.full(1500, 0.3), rng.uniform(-0.195, 0.195, 1500), rng.uniform(0, 0.33, 1500)]
+    big = _box_top((-0.05, 0.0), (0.20, 0.16), 0.04)
+    big = big[~((np.abs(big[:, 0] + 0.05) < 0.035) & (np.abs(big[:, 1]) < 0.03))]  # hidden under the small box
+    small = _box_top((-0.05, 0.0), (0.07, 0.06), 0.075)
+    pts = np.concatenate([floor, wall, big, small])
+    return pts + rng.normal(scale=0.0005, size=pts.shape)
+
+
+def test_the_top_of_the_pile_comes_first() -> None:
+    pts = _stack(np.random.default_rng(3))
+    grasps = graspkit.plan_grasps(pts, method="clutter", gripper="vacuum", planners=("cna", "topdown"), rng=0)
+    assert len(grasps)
+    # the small box on top is picked first: the big box's grasps beside it are held back
+    assert grasps.positions[0, 2] == pytest.approx(0.075, abs=0.005)
+    low = grasps.positions[:, 2] < 0.05
+    near = low & (np.abs(grasps.positions[:, 0] + 0.05) < 0.06) & (np.abs(grasps.positions[:, 1]) < 0.05)
+    assert near.any() and np.all(grasps.meta["above"][near] > 0.02)
+    assert np.all(grasps.meta["above"][~low] < 0.01)
+    # without the pile order, the covered box may come first
+    flat = graspkit.plan_grasps(pts, method="clutter", gripper="vacuum", planners=("cna", "topdown"), rng=0,
+                                cover_weight=0.0)
+    assert grasps.scores[near].max() < flat.scores[np.abs(flat.positions[:, 2] - 0.04) < 0.005].max()
+
+
+def test_pile_map_measures_the_rise_beside_a_point() -> None:
+    from graspkit.strategy.clutter_pile import height_above
+
+    rng = np.random.default_rng(0)
+    low = np.c_[rng.uniform(0, 0.2, (500, 2)), np.full(500, 0.02)]
+    box = np.c_[rng.uniform(0.1, 0.15, (200, 2)), np.full(200, 0.08)]
+    got = height_above(np.r_[low, box], [[0.05, 0.05, 0.02], [0.09, 0.12, 0.02], [0.12, 0.12, 0.08], [1.0, 1.0, 0.0]],
+                       (0.0, 0.0, 1.0), 0.0, radius=0.03)
+    assert got == pytest.approx([0.0, 0.06, 0.0, 0.0], abs=1e-9)
