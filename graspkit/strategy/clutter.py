@@ -65,7 +65,7 @@ from .clutter_params import CLUTTER_PLANNERS, ClutterParams
 from .clutter_pile import PileMap
 from .clutter_rank import judge_block
 from .clutter_segment import Surface, extract_surfaces, remove_background
-from .clutter_topdown import topdown_candidates
+from .clutter_topdown import peak_regions, topdown_candidates
 from .clutter_tote import Support, find_support
 
 __all__ = ["ClutterParams", "Surface", "Support", "ClutterResult", "remove_background", "euclidean_clusters",
@@ -166,6 +166,46 @@ def _banned_faces(c: Cloud, surfaces: list[Surface], avoid_pos: np.ndarray, avoi
         near = np.isfinite(cKDTree(c.points[surf.indices]).query(avoid_pos, distance_upper_bound=radius)[0])
         out[(surf.cluster, surf.group)] |= {str(x) for x in avoid_grip[near]}
     return out
+
+
+def _topdown_block(points: np.ndarray, g: GripperSpec, support: Support, up: np.ndarray,
+                   params: ClutterParams) -> Grasps:
+    """Top-down candidates on one surface or piece; for fingers at the full pinch and a third of it."""
+    got = topdown_candidates(points, g, up)
+    if g.is_suction or params.pinch_depth <= 0:
+        return got
+    deep = _pinch(got.poses, support, up, params)
+    both = np.concatenate([got.poses, got.poses])
+    both[:, :3, 3] += np.r_[deep, deep / 3][:, None] * both[:, :3, 2]
+    return Grasps(both, np.r_[got.scores, got.scores - 0.05], np.r_[got.widths, got.widths],
+                  method=got.method, gripper=got.gripper)
+
+
+def _peaks(c: Cloud, fg: np.ndarray, surfaces: list[Surface], support: Support, specs: list[GripperSpec],
+           judge: "_Judge", avoid_pos: np.ndarray, avoid_grip: np.ndarray, up: np.ndarray,
+           params: ClutterParams) -> None:
+    """Top-down candidates on the item pieces too small to be a surface (:func:`peak_regions`)."""
+    free = fg.copy()
+    for surf in surfaces:
+        free[surf.indices] = False
+    rows = np.flatnonzero(free)
+    if len(rows) < 3:
+        return
+    pts = c.points[rows]
+    for piece in peak_regions(pts, support.heights(pts), voxel=params.voxel_size, tolerance=params.cluster_tolerance,
+                              min_voxels=params.min_peak_points, max_voxels=params.min_surface_points,
+                              max_regions=params.max_peaks):  # one loop per piece (at most max_peaks)
+        centre = piece.mean(axis=0)
+        radius = float(np.max(np.linalg.norm(piece - centre, axis=1)))
+        item = judge.fg_pts[np.linalg.norm(judge.fg_pts - centre, axis=1) <= radius + params.max_item_radius]
+        banned: set[str] = set()
+        if len(avoid_pos):
+            near = np.isfinite(cKDTree(piece).query(avoid_pos, distance_upper_bound=params.avoid_radius)[0])
+            banned = {str(x) for x in avoid_grip[near]}
+        for g in specs:
+            if g.name not in banned:
+                judge.add(_topdown_block(piece, g, support, up, params), g, item, planner="topdown", surface=-1,
+                          kind="peak", n_points=len(piece), extent=(centre, radius), deferred=bool(banned))
 
 
 def _rank(grasps: Grasps, params: ClutterParams) -> Grasps:
@@ -354,15 +394,10 @@ def run_clutter(
                 for g in specs:
                     if g.name in banned:
                         continue
-                    got = topdown_candidates(seg.points, g, upv)
-                    if not g.is_suction and params.pinch_depth > 0:  # the full pinch, and a third of it
-                        deep = _pinch(got.poses, support, upv, params)
-                        both = np.concatenate([got.poses, got.poses])
-                        both[:, :3, 3] += np.r_[deep, deep / 3][:, None] * both[:, :3, 2]
-                        got = Grasps(both, np.r_[got.scores, got.scores - 0.05], np.r_[got.widths, got.widths],
-                                     method=got.method, gripper=got.gripper)
-                    judge.add(got, g, item, planner="topdown", surface=k, kind=surf.kind,
+                    judge.add(_topdown_block(seg.points, g, support, upv, params), g, item, planner="topdown", surface=k, kind=surf.kind,
                               n_points=len(surf.indices), extent=extent, deferred=deferred)
+        if "topdown" in params.planners and params.max_peaks > 0:
+            _peaks(c, fg, surfaces, support, specs, judge, avoid_pos, avoid_grip, upv, params)
         timings["cna"] = time.perf_counter() - t0
     fg_cloud = Cloud(c.points[fg], viewpoint=c.viewpoint) if np.count_nonzero(fg) else None
     for name in ("haf", "agile"):

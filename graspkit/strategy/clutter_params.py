@@ -105,6 +105,10 @@ class ClutterParams:
         Subtracted from the clutter score of the other grippers' grasps on such a surface: they
         are tried after every other item (the second priority without risking two failures in a
         row on an item neither gripper can lift).
+    max_peaks, min_peak_points : int
+        Item pieces too small to be a surface (``min_peak_points`` = 3 to ``min_surface_points``
+        voxels: a glass's rim, a wire) get top-down candidates too, the ``max_peaks`` = 8 highest
+        (:func:`graspkit.strategy.clutter_topdown.peak_regions`); 0 = none.
     cover_radius, cover_tolerance, cover_span, cover_weight : float
         The top of the pile first (:mod:`graspkit.strategy.clutter_pile`): a grasp whose
         neighbourhood (the item points within ``cover_radius``, 3 cm, across ``up``) rises more than
@@ -161,6 +165,8 @@ class ClutterParams:
     avoid: tuple[tuple[tuple[float, float, float], str], ...] = ()
     avoid_radius: float = 0.03
     defer_penalty: float = 2.0
+    max_peaks: int = 8
+    min_peak_points: int = 3
     cover_radius: float = 0.03
     cover_tolerance: float = 0.01
     cover_span: float = 0.04
@@ -217,7 +223,7 @@ class ClutterParams:
                 raise InvalidParameterError(f"ClutterParams.{name} must be in (0, 0.1] m, got {v!r}")
         for name, lo in (("min_surface_points", 3), ("max_planes", 0), ("max_surfaces", 1),
                          ("grasps_per_surface", 1), ("whole_cloud_grasps", 1), ("samples", 2),
-                         ("support_planes", 1)):
+                         ("support_planes", 1), ("max_peaks", 0), ("min_peak_points", 1)):
             v = getattr(self, name)
             if not isinstance(v, (int, np.integer)) or v < lo:
                 raise InvalidParameterError(f"ClutterParams.{name} must be an int >= {lo}, got {v!r}")

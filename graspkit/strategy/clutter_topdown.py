@@ -5,7 +5,9 @@ of scissors' handle, a whisk's wires, a glass's rim) has none.  :func:`topdown_c
 every surface, whatever its shape, candidates along ``-up``: above its centroid at the highest
 point within a cup radius, and at its highest point; for fingers at four rolls each (closing
 across the surface's narrower horizontal axis first, then every 45 degrees).  They are judged like every other candidate
-(:mod:`graspkit.strategy.clutter_rank`).
+(:mod:`graspkit.strategy.clutter_rank`).  :func:`peak_regions` gives the item pieces too small to
+be a surface (a glass's rim, a whisk's wire, the upper edge of a plate standing on edge): they
+get the same top-down candidates.
 
 References
 ----------
@@ -17,10 +19,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..cloud.filters import voxel_grid
+from ..cloud.segment import euclidean_clusters
 from ..grasp import Grasps
 from ..grippers import GripperSpec
 
-__all__ = ["topdown_candidates"]
+__all__ = ["topdown_candidates", "peak_regions"]
 
 
 def topdown_candidates(points: np.ndarray, gripper: GripperSpec, up: np.ndarray) -> Grasps:
@@ -68,3 +72,44 @@ def topdown_candidates(points: np.ndarray, gripper: GripperSpec, up: np.ndarray)
     scores = np.array([r[1] for r in rows])
     widths = np.full(len(rows), np.nan if gripper.is_suction else gripper.max_opening)
     return Grasps(poses, scores, widths, method="topdown", gripper=gripper.name)
+
+
+def peak_regions(points: np.ndarray, heights: np.ndarray, *, voxel: float, tolerance: float, min_voxels: int = 3,
+                 max_voxels: int = 15, max_regions: int = 8) -> list[np.ndarray]:
+    """Item pieces too small to be a surface: connected voxel groups of ``min_voxels`` to
+    ``max_voxels``, highest first.
+
+    Parameters
+    ----------
+    points : (K, 3) float
+        Item points that no surface holds (m).
+    heights : (K,) float
+        Their heights above the floor (m).
+    voxel : float
+        Voxel edge (m).
+    tolerance : float
+        Neighbour distance of the connected groups (m).
+    min_voxels, max_voxels : int
+        Size range of a piece, in voxels.
+    max_regions : int
+        Most pieces returned.
+
+    Returns
+    -------
+    list of (k, 3) float
+        Each piece's points (the input points in its voxels), highest piece first.
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if len(pts) < min_voxels:
+        return []
+    vox = voxel_grid(pts, voxel, return_inverse=True)
+    lab = euclidean_clusters(vox.points, tolerance, min_voxels)
+    n = np.bincount(lab[lab >= 0], minlength=0) if (lab >= 0).any() else np.zeros(0, np.intp)
+    keep = np.flatnonzero((n >= min_voxels) & (n <= max_voxels))
+    if not len(keep):
+        return []
+    plab = lab[vox.inverse]
+    top = np.full(len(n), -np.inf)
+    np.maximum.at(top, plab[plab >= 0], np.asarray(heights, dtype=np.float64)[plab >= 0])
+    order = keep[np.argsort(-top[keep], kind="stable")][:max_regions]
+    return [pts[plab == k] for k in order]

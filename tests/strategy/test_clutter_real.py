@@ -36,6 +36,16 @@ def bin_frame(real_data):
     lab = euclidean_clusters(vox.points, 0.015, 30)
     items = [vox.points[lab == k] for k in range(int(lab.max()) + 1)]
     items = [it for it in items if ((it - BIN.origin) @ up).max() > 0.02]  # not floor noise
+    items = [items[i] for i in np.argsort([-len(it) for it in items], kind="stable")]
+    # the glass (the smallest) is more than its foot: the foot's upper rim and the bowl's rim are a few
+    # points each, higher up, within 5 cm across
+    foot = items[-1]
+    small = euclidean_clusters(vox.points, 0.015, 3)
+    for k in set(small[(lab < 0) & (small >= 0)]):
+        piece = vox.points[small == k]
+        d = piece.mean(axis=0) - foot.mean(axis=0)
+        if np.linalg.norm(d - (d @ up) * up) < 0.05:
+            items[-1] = np.concatenate([items[-1], piece])
     return cloud, up, items
 
 
@@ -44,30 +54,24 @@ def _covered(grasps, items, radius=0.015):
             for it in items]
 
 
-def _opaque(items):
-    """The whisk, the scissors and the flashlight (the three largest clusters), then the glass's foot.
-
-    The glass is not reached: its foot is a disc standing on edge, and every top-down approach to
-    the part the camera sees is blocked by the disc's own upper rim (a few points, too few for a
-    surface) or sweeps the palm into the bin wall beside it."""
-    order = np.argsort([-len(it) for it in items])
-    return [items[i] for i in order[:3]], items[order[3]]
-
-
 def test_the_bin_frame_has_the_visible_items(bin_frame):
-    _, _, items = bin_frame
-    # the whisk, the scissors, the flashlight and the glass's foot (its bowl is transparent)
+    _, up, items = bin_frame
+    # the whisk, the scissors, the flashlight and the glass (its foot and a few rim points; the bowl is transparent)
     assert len(items) == 4
-    assert sorted(len(it) for it in items)[-1] > 1000  # the whisk
+    assert len(items[0]) > 1000  # the whisk
+    h = (items[3] - BIN.origin) @ up
+    assert h.max() > 0.07 and np.count_nonzero(h > 0.06) < 40  # the foot's upper rim: a few points, high up
 
 
 def test_grasps_on_every_item_with_the_bin_as_workspace(bin_frame):
     cloud, up, items = bin_frame
     grasps = graspkit.plan_grasps(cloud, method="clutter", up=up, workspace=BIN, rng=0)
     assert len(grasps) and grasps.info["support"] == "workspace"
-    opaque, glass = _opaque(items)
-    assert all(_covered(grasps, opaque)), _covered(grasps, opaque)
-    assert not any(_covered(grasps, [glass]))
+    assert all(_covered(grasps, items)), _covered(grasps, items)
+    # the glass is reached on the pieces too small to be a surface (its rims), from above
+    on_glass = np.isfinite(cKDTree(items[3]).query(grasps.positions, distance_upper_bound=0.015)[0])
+    assert set(grasps.meta["surface_kind"][on_glass]) & {"peak"}
+    assert np.all(grasps.approaches[on_glass] @ up < -0.9)
     assert np.all((grasps.meta["p_success"] >= 0) & (grasps.meta["p_success"] <= 1))
     # never on the floor or the walls: every grasp point is inside the bin, above its floor
     h = (grasps.positions - BIN.origin) @ up
@@ -78,7 +82,6 @@ def test_grasps_on_every_item_with_the_walls_found(bin_frame):
     cloud, _, items = bin_frame
     grasps = graspkit.plan_grasps(cloud, method="clutter", rng=0)  # the defaults: no workspace, up = +z
     assert len(grasps) and grasps.info["support"] == "planes"
-    opaque, _ = _opaque(items)
-    assert all(_covered(grasps, opaque)), _covered(grasps, opaque)
+    assert all(_covered(grasps, items)), _covered(grasps, items)
     up = np.array(BIN_UP) / np.linalg.norm(BIN_UP)
     assert BIN.inside(grasps.positions, up, floor_margin=0.003).all()
