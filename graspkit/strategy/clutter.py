@@ -62,7 +62,7 @@ from ..haf.params import grid_for_area
 from ..workspace import Tote
 from .._validate import as_rng, check_up, support_reason
 from .clutter_params import CLUTTER_PLANNERS, ClutterParams
-from .clutter_pile import PileMap
+from .clutter_pile import PileMap, merge_faces
 from .clutter_rank import judge_block
 from .clutter_segment import Surface, extract_surfaces, remove_background
 from .clutter_topdown import peak_regions, topdown_candidates
@@ -154,17 +154,36 @@ def clutter_score(grasps: Grasps, params: ClutterParams) -> np.ndarray:
     return params.weight_score * norm + params.weight_height * hrel + prior
 
 
-def _banned_faces(c: Cloud, surfaces: list[Surface], avoid_pos: np.ndarray, avoid_grip: np.ndarray,
-                  radius: float) -> dict[tuple[int, int], set[str]]:
-    """Grippers ruled out per face (cluster, shape group): those that failed within ``radius`` of
-    any piece of the face.  A porous or heavy item's face stays the same item after a failed try,
-    even where what lies on it cuts it into pieces."""
-    out: dict[tuple[int, int], set[str]] = {(s.cluster, s.group): set() for s in surfaces}
+def _faces(c: Cloud, surfaces: list[Surface], support: Support) -> list[int]:
+    """Face id per surface: the pieces of one plane or cylinder of a cluster, and coplanar plane
+    pieces of different clusters that nothing lower separates (:func:`merge_faces`: a binder's
+    cover cut apart by the items lying on it)."""
+    keys = [(s.cluster, s.group) for s in surfaces]
+    uniq = sorted(set(keys))
+    first = {k: i for i, k in enumerate(uniq)}
+    ids = np.array([first[k] for k in keys], dtype=np.intp)
+    planes = [k for k in uniq if any(s.kind == "plane" and (s.cluster, s.group) == k for s in surfaces)]
+    if len(planes) < 2:
+        return ids.tolist()
+    pts = c.points[np.isfinite(c.points).all(axis=1)]
+    frame = PileMap(pts, support.normal, support.offset, radius=0.0)
+    faces = [c.points[np.concatenate([s.indices for s in surfaces if (s.cluster, s.group) == k])] for k in planes]
+    merged = merge_faces(faces, frame)
+    remap = {first[k]: first[planes[m]] for k, m in zip(planes, merged)}
+    return [int(remap.get(i, i)) for i in ids]
+
+
+def _banned_faces(c: Cloud, surfaces: list[Surface], face_of: list[int], avoid_pos: np.ndarray,
+                  avoid_grip: np.ndarray, radius: float) -> dict[int, set[str]]:
+    """Grippers ruled out per face: those that failed within ``radius`` of any piece of the face.
+    A porous or heavy item's face stays the same item after a failed try, even where what lies
+    on it cuts it into pieces."""
+    out: dict[int, set[str]] = {f: set() for f in face_of}
     if not len(avoid_pos):
         return out
-    for surf in surfaces:  # one query per surface
+    for surf, f in zip(surfaces, face_of):  # one query per surface
         near = np.isfinite(cKDTree(c.points[surf.indices]).query(avoid_pos, distance_upper_bound=radius)[0])
-        out[(surf.cluster, surf.group)] |= {str(x) for x in avoid_grip[near]}
+        out[f] |= {str(x) for x in avoid_grip[near]}
     return out
 
 
@@ -355,12 +374,13 @@ def run_clutter(
         surfaces = extract_surfaces(c, up=upv, params=params, rng=gen, foreground=fg, support_heights=support.heights)
         timings["surfaces"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        face_banned = _banned_faces(c, surfaces, avoid_pos, avoid_grip, params.avoid_radius)
+        face_of = _faces(c, surfaces, support)
+        face_banned = _banned_faces(c, surfaces, face_of, avoid_pos, avoid_grip, params.avoid_radius)
         clusters: dict[int, list[np.ndarray]] = {}
-        groups: dict[tuple[int, int], list[np.ndarray]] = {}
-        for surf in surfaces:
+        groups: dict[int, list[np.ndarray]] = {}
+        for surf, f in zip(surfaces, face_of):
             clusters.setdefault(surf.cluster, []).append(surf.indices)
-            groups.setdefault((surf.cluster, surf.group), []).append(surf.indices)
+            groups.setdefault(f, []).append(surf.indices)
         for k, surf in enumerate(surfaces):  # one loop per extracted surface
             seg = Cloud(c.points[surf.indices], viewpoint=c.viewpoint)
             centre = seg.points.mean(axis=0)
@@ -369,11 +389,11 @@ def run_clutter(
             item = mates[np.linalg.norm(mates - centre, axis=1) <= extent[1] + params.max_item_radius]
             # the whole face this piece is part of (an item's top cut into pieces by what lies on it):
             # suction's centre of mass and mass come from the whole face, not the piece
-            face = groups[(surf.cluster, surf.group)]
+            face = groups[face_of[k]]
             if len(face) > 1:
                 item = np.concatenate([item, c.points[np.concatenate(face)]])
             shape = {"plane": "plane", "cylinder": "cylinder"}.get(surf.kind, "auto")
-            banned = face_banned[(surf.cluster, surf.group)]
+            banned = face_banned[face_of[k]]
             deferred = bool(banned)
             for g in specs if "cna" in params.planners else ():
                 if g.name in banned:

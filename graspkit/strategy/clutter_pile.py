@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import maximum_filter
 
-__all__ = ["PileMap", "height_above"]
+__all__ = ["PileMap", "height_above", "merge_faces"]
 
 
 class PileMap:
@@ -63,15 +63,21 @@ class PileMap:
         disk = (di * di + dj * dj) * cell * cell <= (radius + 0.5 * cell) ** 2
         self.near = maximum_filter(hmap, footprint=disk, mode="constant", cval=-np.inf)
 
+    def top(self, queries: np.ndarray) -> np.ndarray:
+        """Height above the floor (m) of the highest point within ``radius`` of each query, (M,); -inf where none."""
+        q = np.asarray(queries, dtype=np.float64).reshape(-1, 3)
+        out = np.full(len(q), -np.inf)
+        if self.near is None or not len(q):
+            return out
+        qij = np.floor((q @ self.axes.T - self.lo) / self.cell).astype(np.intp)
+        ok = (qij >= 0).all(axis=1) & (qij[:, 0] < self.near.shape[0]) & (qij[:, 1] < self.near.shape[1])
+        out[ok] = self.near[qij[ok, 0], qij[ok, 1]]
+        return out
+
     def above(self, queries: np.ndarray) -> np.ndarray:
         """``max(0, highest item point near each query - its height)`` (M,) in m; 0 where none is near."""
         q = np.asarray(queries, dtype=np.float64).reshape(-1, 3)
-        if self.near is None or not len(q):
-            return np.zeros(len(q))
-        qij = np.floor((q @ self.axes.T - self.lo) / self.cell).astype(np.intp)
-        ok = (qij >= 0).all(axis=1) & (qij[:, 0] < self.near.shape[0]) & (qij[:, 1] < self.near.shape[1])
-        top = np.full(len(q), -np.inf)
-        top[ok] = self.near[qij[ok, 0], qij[ok, 1]]
+        top = self.top(q)
         return np.where(np.isfinite(top), np.maximum(top - (q @ self.normal + self.offset), 0.0), 0.0)
 
 
@@ -100,3 +106,64 @@ def height_above(items: np.ndarray, queries: np.ndarray, normal: np.ndarray, off
         See :meth:`PileMap.above`.
     """
     return PileMap(items, normal, offset, radius=radius, cell=cell).above(queries)
+
+
+def merge_faces(faces: list[np.ndarray], frame: "PileMap", *, max_angle_deg: float = 5.0, max_offset: float = 0.004,
+                max_extent: float = 0.35, step: float = 0.01, dip: float = 0.004) -> np.ndarray:
+    """One id per face for the plane pieces that are one item's face, cut apart by what lies on it.
+
+    Two plane pieces are one face when they are coplanar (normals within ``max_angle_deg``, each
+    centroid within ``max_offset`` of the other's plane), span at most ``max_extent`` together, and
+    the frame never dips below their plane between their centroids (no floor or gap shows between
+    them: what separates them lies on top, or is in a shadow).
+
+    Parameters
+    ----------
+    faces : list of (K_i, 3) float
+        The points of each plane piece (m).
+    frame : PileMap
+        The whole frame's heights with ``radius`` 0 (floor included).
+
+    Returns
+    -------
+    (F,) int
+        Face id per piece (the smallest index of the face's pieces).
+    """
+    F = len(faces)
+    ids = np.arange(F)
+    if F < 2:
+        return ids
+    n = np.asarray(frame.normal)
+    cen = np.stack([f.mean(axis=0) for f in faces])
+    nrm = np.stack([np.linalg.svd(f - f.mean(axis=0), full_matrices=False)[2][-1] for f in faces])
+    nrm *= np.where(nrm @ n < 0, -1.0, 1.0)[:, None]
+    lo = np.stack([f.min(axis=0) for f in faces])
+    hi = np.stack([f.max(axis=0) for f in faces])
+    i, j = np.triu_indices(F, 1)
+    d = cen[j] - cen[i]
+    coplanar = ((np.einsum("pd,pd->p", nrm[i], nrm[j]) >= np.cos(np.radians(max_angle_deg)))
+                & (np.abs(np.einsum("pd,pd->p", d, nrm[i])) <= max_offset)
+                & (np.abs(np.einsum("pd,pd->p", d, nrm[j])) <= max_offset)
+                & (np.max(np.maximum(hi[i], hi[j]) - np.minimum(lo[i], lo[j]), axis=1) <= max_extent))
+    i, j = i[coplanar], j[coplanar]
+    if not len(i):
+        return ids
+    k = int(np.ceil(float(np.linalg.norm(cen[j] - cen[i], axis=1).max()) / step)) + 1
+    t = np.linspace(0.0, 1.0, k)
+    line = cen[i][:, None] + t[None, :, None] * (cen[j] - cen[i])[:, None]  # (P, k, 3)
+    h = frame.top(line.reshape(-1, 3)).reshape(len(i), k)
+    plane_h = line.reshape(-1, 3) @ n + frame.offset
+    gap = np.isfinite(h) & (h < plane_h.reshape(len(i), k) - dip)
+    for a, b in zip(i[~gap.any(axis=1)], j[~gap.any(axis=1)]):  # union of the pairs (at most F^2 / 2)
+        ra, rb = ids[a], ids[b]
+        while ids[ra] != ra:
+            ra = ids[ra]
+        while ids[rb] != rb:
+            rb = ids[rb]
+        ids[max(ra, rb)] = min(ra, rb)
+    for f in range(F):
+        r = f
+        while ids[r] != r:
+            r = ids[r]
+        ids[f] = r
+    return ids
