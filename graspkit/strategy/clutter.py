@@ -11,9 +11,12 @@ the whole scene, each checked against the whole cloud):
    and every grasp's tool point must have an item point within ``contact_radius``.
 2. **Surfaces.**  The items are voxelised, split into Euclidean clusters, and each cluster into
    planes (PROSAC), cylinders and the rest; every inlier set is split again into connected pieces.
-3. **Candidates.**  CNA runs on each surface for each gripper; HAF and AGILE run on the whole
-   item cloud for each two-finger gripper whose model is trained (the others are reported in
-   ``info["skipped"]``).
+3. **Candidates.**  CNA and top-down candidates on each surface for each gripper, top-down ones on
+   the item pieces too small to be a surface (a glass's rim); HAF and AGILE run on the whole item
+   cloud for each two-finger gripper whose model is trained (the others are reported in
+   ``info["skipped"]``).  Coplanar plane pieces that nothing lower separates are one face (an
+   item's top cut apart by what lies on it): suction's mass and centre of mass, and the memory of
+   a failed gripper, take the whole face.
 4. **Judging** (:mod:`graspkit.strategy.clutter_rank`).  Each grasp's tool, swept from the
    pre-grasp, must clear the rest of the frame (every observed point, the extra ``obstacles``) and
    the container's walls; the others are dropped and counted in ``info["dropped"]``.  The rest get
@@ -22,11 +25,14 @@ the whole scene, each checked against the whole cloud):
    clutter score is the planner's score normalised within its source, the height in the pile and a
    prior per source; with ``weight_clutter`` = 0.1 it only reorders grasps whose chances differ by
    less than about two of the 16 perturbation samples.  ``rank="nominal"``: the clutter score alone.
+   Either way the top of the pile goes first: a grasp loses up to ``cover_weight`` when the items
+   within ``cover_radius`` of it rise higher (:mod:`graspkit.strategy.clutter_pile`).
 
 Every grasp carries ``meta``: ``source`` (``"cna+vacuum"``...), ``planner``, ``gripper``,
 ``surface`` (index, -1 for whole-cloud planners), ``surface_kind``, ``surface_points``,
 ``surface_center`` (3,) and ``surface_radius`` (m; the grasp position and 0 for whole-cloud
-planners), ``height`` (m above the floor), ``planner_score``, ``p_success`` and ``deferred``.
+planners), ``height`` (m above the floor), ``above`` (m: how far the items beside it rise above it),
+``planner_score``, ``p_success`` and ``deferred``.
 ``Grasps.gripper`` is the gripper when one was asked for, or ``"mixed"``; read each grasp's
 ``meta["gripper"]``.
 

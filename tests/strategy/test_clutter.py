@@ -218,3 +218,24 @@ def test_pile_map_measures_the_rise_beside_a_point() -> None:
     got = height_above(np.r_[low, box], [[0.05, 0.05, 0.02], [0.09, 0.12, 0.02], [0.12, 0.12, 0.08], [1.0, 1.0, 0.0]],
                        (0.0, 0.0, 1.0), 0.0, radius=0.03)
     assert got == pytest.approx([0.0, 0.06, 0.0, 0.0], abs=1e-9)
+
+
+def test_a_face_cut_apart_by_what_lies_on_it_is_one_face() -> None:
+    from graspkit.strategy.clutter_pile import PileMap, merge_faces
+
+    rng = np.random.default_rng(1)
+    floor = np.c_[rng.uniform(-0.3, 0.3, (6000, 2)), np.zeros(6000)]
+    floor = floor[~((floor[:, 0] > -0.16) & (floor[:, 0] < 0.16) & (np.abs(floor[:, 1]) < 0.14))]
+    left = _box_top((-0.11, 0.0), (0.10, 0.28), 0.04)  # a binder's cover, 32 x 28 cm, 4 cm high,
+    right = _box_top((0.11, 0.0), (0.10, 0.28), 0.04)  # seen on both sides of a box lying on it
+    on_top = _box_top((0.0, 0.0), (0.12, 0.28), 0.09)
+    apart = _box_top((0.25, 0.0), (0.06, 0.06), 0.04)  # another item of the same height, the floor between
+    apart_floor = np.c_[rng.uniform(0.16, 0.22, (800, 1)), rng.uniform(-0.03, 0.03, (800, 1)), np.zeros((800, 1))]
+    frame = PileMap(np.concatenate([floor, left, right, on_top, apart, apart_floor]), np.array([0.0, 0.0, 1.0]), 0.0,
+                    radius=0.0)
+    ids = merge_faces([left, right, apart], frame)
+    assert ids[0] == ids[1] and ids[2] != ids[0]
+    # the right piece and the other item are close enough to be one face, but the floor shows between them
+    assert len(set(merge_faces([right, apart], frame))) == 2
+    # not coplanar: the box on top is its own face
+    assert len(set(merge_faces([left, on_top], frame))) == 2
