@@ -71,6 +71,9 @@ def test_seeded_two_tote_clutter_run_with_a_range_of_items() -> None:
     assert set(res.gripper_counts()) <= {"vacuum", "wide"}
     assert all(r.planner_s > 0 for r in res.records)
     assert "3-4" in res.to_markdown()
+    # clutter mode never aims at the tote: every executed grasp touches an item
+    assert all(r.item for r in res.records if r.reason != "grasp not found")
+    assert sum(res.cleared) >= 3
     # every policy sees the same totes: the item counts come from the scene stream
     other = clear_tote(CloudPolicy("clutter", ("vacuum",), {"planners": ("topdown",)}), (3, 4), rounds=2, rng=1,
                        max_failures=2)
