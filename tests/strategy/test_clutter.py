@@ -239,3 +239,16 @@ def test_a_face_cut_apart_by_what_lies_on_it_is_one_face() -> None:
     assert len(set(merge_faces([right, apart], frame))) == 2
     # not coplanar: the box on top is its own face
     assert len(set(merge_faces([left, on_top], frame))) == 2
+
+
+def test_pieces_too_small_for_a_surface_are_peaks_highest_first() -> None:
+    from graspkit.strategy.clutter_topdown import peak_regions
+
+    rim = np.c_[np.linspace(0.0, 0.02, 30), np.zeros(30), np.full(30, 0.08)]  # a rim: 5 voxels of 5 mm
+    low = rim + [0.2, 0.0, -0.05]
+    top = _box_top((-0.2, 0.0), (0.06, 0.06), 0.05)  # a box top: far more voxels than a surface needs
+    pts = np.concatenate([rim, low, top])
+    got = peak_regions(pts, pts[:, 2], voxel=0.005, tolerance=0.0095, min_voxels=3, max_voxels=15)
+    assert len(got) == 2
+    assert got[0][:, 2].max() == pytest.approx(0.08) and got[1][:, 2].max() == pytest.approx(0.03)
+    assert len(peak_regions(pts, pts[:, 2], voxel=0.005, tolerance=0.0095, max_regions=1)) == 1
