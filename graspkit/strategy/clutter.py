@@ -11,9 +11,12 @@ the whole scene, each checked against the whole cloud):
    and every grasp's tool point must have an item point within ``contact_radius``.
 2. **Surfaces.**  The items are voxelised, split into Euclidean clusters, and each cluster into
    planes (PROSAC), cylinders and the rest; every inlier set is split again into connected pieces.
-3. **Candidates.**  CNA runs on each surface for each gripper; HAF and AGILE run on the whole
-   item cloud for each two-finger gripper whose model is trained (the others are reported in
-   ``info["skipped"]``).
+3. **Candidates.**  CNA and top-down candidates on each surface for each gripper, top-down ones on
+   the item pieces too small to be a surface (a glass's rim); HAF and AGILE run on the whole item
+   cloud for each two-finger gripper whose model is trained (the others are reported in
+   ``info["skipped"]``).  Coplanar plane pieces that nothing lower separates are one face (an
+   item's top cut apart by what lies on it): suction's mass and centre of mass, and the memory of
+   a failed gripper, take the whole face.
 4. **Judging** (:mod:`graspkit.strategy.clutter_rank`).  Each grasp's tool, swept from the
    pre-grasp, must clear the rest of the frame (every observed point, the extra ``obstacles``) and
    the container's walls; the others are dropped and counted in ``info["dropped"]``.  The rest get
@@ -22,11 +25,14 @@ the whole scene, each checked against the whole cloud):
    clutter score is the planner's score normalised within its source, the height in the pile and a
    prior per source; with ``weight_clutter`` = 0.1 it only reorders grasps whose chances differ by
    less than about two of the 16 perturbation samples.  ``rank="nominal"``: the clutter score alone.
+   Either way the top of the pile goes first: a grasp loses up to ``cover_weight`` when the items
+   within ``cover_radius`` of it rise higher (:mod:`graspkit.strategy.clutter_pile`).
 
 Every grasp carries ``meta``: ``source`` (``"cna+vacuum"``...), ``planner``, ``gripper``,
 ``surface`` (index, -1 for whole-cloud planners), ``surface_kind``, ``surface_points``,
 ``surface_center`` (3,) and ``surface_radius`` (m; the grasp position and 0 for whole-cloud
-planners), ``height`` (m above the floor), ``planner_score``, ``p_success`` and ``deferred``.
+planners), ``height`` (m above the floor), ``above`` (m: how far the items beside it rise above it),
+``planner_score``, ``p_success`` and ``deferred``.
 ``Grasps.gripper`` is the gripper when one was asked for, or ``"mixed"``; read each grasp's
 ``meta["gripper"]``.
 
@@ -62,9 +68,10 @@ from ..haf.params import grid_for_area
 from ..workspace import Tote
 from .._validate import as_rng, check_up, support_reason
 from .clutter_params import CLUTTER_PLANNERS, ClutterParams
+from .clutter_pile import PileMap, merge_faces
 from .clutter_rank import judge_block
 from .clutter_segment import Surface, extract_surfaces, remove_background
-from .clutter_topdown import topdown_candidates
+from .clutter_topdown import peak_regions, topdown_candidates
 from .clutter_tote import Support, find_support
 
 __all__ = ["ClutterParams", "Surface", "Support", "ClutterResult", "remove_background", "euclidean_clusters",
@@ -113,7 +120,7 @@ def _grippers(params: ClutterParams, gripper: GripperSpec) -> list[GripperSpec]:
 
 def _tag(grasps: Grasps, *, planner: str, gripper: str, surface: int, kind: str, n_points: int,
          support: Support, extent: tuple[np.ndarray, float] | None = None,
-         deferred: bool | np.ndarray = False) -> Grasps:
+         deferred: bool | np.ndarray = False, above: np.ndarray | None = None) -> Grasps:
     m = len(grasps)
     centre = np.tile(extent[0], (m, 1)) if extent is not None else grasps.positions.copy()
     radius = np.full(m, extent[1] if extent is not None else 0.0)
@@ -130,6 +137,7 @@ def _tag(grasps: Grasps, *, planner: str, gripper: str, surface: int, kind: str,
         "surface_center": centre,
         "surface_radius": radius,
         "deferred": np.broadcast_to(np.asarray(deferred, dtype=bool), (m,)).copy(),
+        "above": np.zeros(m) if above is None else np.asarray(above, dtype=np.float64),
     })
     return Grasps(grasps.poses, grasps.scores, grasps.widths, method=planner, gripper=gripper, meta=meta)
 
@@ -152,6 +160,79 @@ def clutter_score(grasps: Grasps, params: ClutterParams) -> np.ndarray:
     return params.weight_score * norm + params.weight_height * hrel + prior
 
 
+def _faces(c: Cloud, surfaces: list[Surface], support: Support) -> list[int]:
+    """Face id per surface: the pieces of one plane or cylinder of a cluster, and coplanar plane
+    pieces of different clusters that nothing lower separates (:func:`merge_faces`: a binder's
+    cover cut apart by the items lying on it)."""
+    keys = [(s.cluster, s.group) for s in surfaces]
+    uniq = sorted(set(keys))
+    first = {k: i for i, k in enumerate(uniq)}
+    ids = np.array([first[k] for k in keys], dtype=np.intp)
+    planes = [k for k in uniq if any(s.kind == "plane" and (s.cluster, s.group) == k for s in surfaces)]
+    if len(planes) < 2:
+        return ids.tolist()
+    pts = c.points[np.isfinite(c.points).all(axis=1)]
+    frame = PileMap(pts, support.normal, support.offset, radius=0.0)
+    faces = [c.points[np.concatenate([s.indices for s in surfaces if (s.cluster, s.group) == k])] for k in planes]
+    merged = merge_faces(faces, frame)
+    remap = {first[k]: first[planes[m]] for k, m in zip(planes, merged)}
+    return [int(remap.get(i, i)) for i in ids]
+
+
+def _banned_faces(c: Cloud, surfaces: list[Surface], face_of: list[int], avoid_pos: np.ndarray,
+                  avoid_grip: np.ndarray, radius: float) -> dict[int, set[str]]:
+    """Grippers ruled out per face: those that failed within ``radius`` of any piece of the face.
+    A porous or heavy item's face stays the same item after a failed try, even where what lies
+    on it cuts it into pieces."""
+    out: dict[int, set[str]] = {f: set() for f in face_of}
+    if not len(avoid_pos):
+        return out
+    for surf, f in zip(surfaces, face_of):  # one query per surface
+        near = np.isfinite(cKDTree(c.points[surf.indices]).query(avoid_pos, distance_upper_bound=radius)[0])
+        out[f] |= {str(x) for x in avoid_grip[near]}
+    return out
+
+
+def _topdown_block(points: np.ndarray, g: GripperSpec, support: Support, up: np.ndarray,
+                   params: ClutterParams) -> Grasps:
+    """Top-down candidates on one surface or piece; for fingers at the full pinch and a third of it."""
+    got = topdown_candidates(points, g, up)
+    if g.is_suction or params.pinch_depth <= 0:
+        return got
+    deep = _pinch(got.poses, support, up, params)
+    both = np.concatenate([got.poses, got.poses])
+    both[:, :3, 3] += np.r_[deep, deep / 3][:, None] * both[:, :3, 2]
+    return Grasps(both, np.r_[got.scores, got.scores - 0.05], np.r_[got.widths, got.widths],
+                  method=got.method, gripper=got.gripper)
+
+
+def _peaks(c: Cloud, fg: np.ndarray, surfaces: list[Surface], support: Support, specs: list[GripperSpec],
+           judge: "_Judge", avoid_pos: np.ndarray, avoid_grip: np.ndarray, up: np.ndarray,
+           params: ClutterParams) -> None:
+    """Top-down candidates on the item pieces too small to be a surface (:func:`peak_regions`)."""
+    free = fg.copy()
+    for surf in surfaces:
+        free[surf.indices] = False
+    rows = np.flatnonzero(free)
+    if len(rows) < 3:
+        return
+    pts = c.points[rows]
+    for piece in peak_regions(pts, support.heights(pts), voxel=params.voxel_size, tolerance=params.cluster_tolerance,
+                              min_voxels=params.min_peak_points, max_voxels=params.min_surface_points,
+                              max_regions=params.max_peaks):  # one loop per piece (at most max_peaks)
+        centre = piece.mean(axis=0)
+        radius = float(np.max(np.linalg.norm(piece - centre, axis=1)))
+        item = judge.fg_pts[np.linalg.norm(judge.fg_pts - centre, axis=1) <= radius + params.max_item_radius]
+        banned: set[str] = set()
+        if len(avoid_pos):
+            near = np.isfinite(cKDTree(piece).query(avoid_pos, distance_upper_bound=params.avoid_radius)[0])
+            banned = {str(x) for x in avoid_grip[near]}
+        for g in specs:
+            if g.name not in banned:
+                judge.add(_topdown_block(piece, g, support, up, params), g, item, planner="topdown", surface=-1,
+                          kind="peak", n_points=len(piece), extent=(centre, radius), deferred=bool(banned))
+
+
 def _rank(grasps: Grasps, params: ClutterParams) -> Grasps:
     """Robust: p_success + weight_clutter x clutter score; nominal: the clutter score; deferred last."""
     if not len(grasps):
@@ -162,6 +243,8 @@ def _rank(grasps: Grasps, params: ClutterParams) -> Grasps:
     else:
         score = base
     score = score - params.defer_penalty * np.asarray(grasps.meta["deferred"], dtype=bool)
+    above = np.asarray(grasps.meta["above"], dtype=np.float64)
+    score = score - params.cover_weight * np.clip((above - params.cover_tolerance) / params.cover_span, 0.0, 1.0)
     out = Grasps(grasps.poses, score, grasps.widths, method=grasps.method, gripper=grasps.gripper,
                  meta=grasps.meta, info=grasps.info)
     return out.sorted()
@@ -209,6 +292,7 @@ class _Judge:
         self.parts: list[Grasps] = []
         self.dropped: dict[str, int] = {}
         self.floor = -support.offset * float(support.normal @ up)
+        self.pile = PileMap(self.fg_pts, support.normal, support.offset, radius=params.cover_radius)
 
     def _near_items(self, grasps: Grasps) -> np.ndarray:
         """Grasps whose tool point has an item point within ``contact_radius`` (never the floor)."""
@@ -243,7 +327,9 @@ class _Judge:
             rows = np.asarray(judged.meta["_row"], dtype=np.intp)
             if isinstance(tag.get("deferred"), np.ndarray):
                 tag["deferred"] = tag["deferred"][rows]
-            self.parts.append(_tag(judged, gripper=g.name, support=self.support, **tag))
+            back = 0.0 if g.is_suction else self.params.pinch_depth  # the fingertips' pinch below the top
+            above = self.pile.above(judged.positions - back * judged.poses[:, :3, 2])
+            self.parts.append(_tag(judged, gripper=g.name, support=self.support, above=above, **tag))
 
 
 def run_clutter(
@@ -294,22 +380,27 @@ def run_clutter(
         surfaces = extract_surfaces(c, up=upv, params=params, rng=gen, foreground=fg, support_heights=support.heights)
         timings["surfaces"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        clusters = {}
-        for surf in surfaces:
+        face_of = _faces(c, surfaces, support)
+        face_banned = _banned_faces(c, surfaces, face_of, avoid_pos, avoid_grip, params.avoid_radius)
+        clusters: dict[int, list[np.ndarray]] = {}
+        groups: dict[int, list[np.ndarray]] = {}
+        for surf, f in zip(surfaces, face_of):
             clusters.setdefault(surf.cluster, []).append(surf.indices)
+            groups.setdefault(f, []).append(surf.indices)
         for k, surf in enumerate(surfaces):  # one loop per extracted surface
             seg = Cloud(c.points[surf.indices], viewpoint=c.viewpoint)
             centre = seg.points.mean(axis=0)
             extent = (centre, float(np.percentile(np.linalg.norm(seg.points - centre, axis=1), 95)))
             mates = c.points[np.concatenate(clusters[surf.cluster])]
             item = mates[np.linalg.norm(mates - centre, axis=1) <= extent[1] + params.max_item_radius]
+            # the whole face this piece is part of (an item's top cut into pieces by what lies on it):
+            # suction's centre of mass and mass come from the whole face, not the piece
+            face = groups[face_of[k]]
+            if len(face) > 1:
+                item = np.concatenate([item, c.points[np.concatenate(face)]])
             shape = {"plane": "plane", "cylinder": "cylinder"}.get(surf.kind, "auto")
-            banned: set[str] = set()
-            deferred = False
-            if len(avoid_pos):
-                near = np.isfinite(cKDTree(seg.points).query(avoid_pos, distance_upper_bound=params.avoid_radius)[0])
-                banned = {str(x) for x in avoid_grip[near]}
-                deferred = bool(near.any())
+            banned = face_banned[face_of[k]]
+            deferred = bool(banned)
             for g in specs if "cna" in params.planners else ():
                 if g.name in banned:
                     continue
@@ -329,15 +420,10 @@ def run_clutter(
                 for g in specs:
                     if g.name in banned:
                         continue
-                    got = topdown_candidates(seg.points, g, upv)
-                    if not g.is_suction and params.pinch_depth > 0:  # the full pinch, and a third of it
-                        deep = _pinch(got.poses, support, upv, params)
-                        both = np.concatenate([got.poses, got.poses])
-                        both[:, :3, 3] += np.r_[deep, deep / 3][:, None] * both[:, :3, 2]
-                        got = Grasps(both, np.r_[got.scores, got.scores - 0.05], np.r_[got.widths, got.widths],
-                                     method=got.method, gripper=got.gripper)
-                    judge.add(got, g, item, planner="topdown", surface=k, kind=surf.kind,
+                    judge.add(_topdown_block(seg.points, g, support, upv, params), g, item, planner="topdown", surface=k, kind=surf.kind,
                               n_points=len(surf.indices), extent=extent, deferred=deferred)
+        if "topdown" in params.planners and params.max_peaks > 0:
+            _peaks(c, fg, surfaces, support, specs, judge, avoid_pos, avoid_grip, upv, params)
         timings["cna"] = time.perf_counter() - t0
     fg_cloud = Cloud(c.points[fg], viewpoint=c.viewpoint) if np.count_nonzero(fg) else None
     for name in ("haf", "agile"):
