@@ -5,6 +5,7 @@ Examples
 ``graspkit experiments --out docs/experiments/``
 ``graspkit experiments --out /tmp/ch4 --quick``
 ``graspkit experiments --out /tmp/ch4 --attempts 5 --items crayons,duct_tape,balloons``
+``graspkit experiments --out docs/experiments --stages future --merge`` (AGILE vs HAF with ``wide``)
 """
 
 from __future__ import annotations
@@ -48,6 +49,10 @@ def _cmd_experiments(args: argparse.Namespace) -> int:
             kw["clutter_rounds"] = args.clutter_rounds
         if args.stow_runs:
             kw["stow_runs"] = args.stow_runs
+        if args.future_attempts:
+            kw["future_attempts"] = args.future_attempts
+        if args.future_totes is not None:
+            kw["future_totes"] = args.future_totes
         if args.stages:
             kw["stages"] = tuple(x.strip() for x in args.stages.split(",") if x.strip())
         kw["position_error_m"] = args.position_error_cm / 100.0
@@ -71,6 +76,10 @@ def _cmd_experiments(args: argparse.Namespace) -> int:
     c = s["combined"]
     print(f"combined scheme: {c['picked_pct']:.1f}% of attempts over {c['graspable_items']} graspable items "
           f"(first try {c['first_try_pct']:.1f}%)")
+    if res.future.get("present"):
+        from .future_report import future_goal_line
+
+        print(future_goal_line(res.future))
     print(f"wall time {res.wall_s:.1f} s; index: {paths['index']}")
     return 0
 
@@ -97,7 +106,12 @@ def register(subparsers: Any) -> None:
                    help="the trials pass the planners the rest of the frame as obstacles= (default on)")
     p.add_argument("--no-figures", action="store_true")
     p.add_argument("--stages", default=None,
-                   help="measure only these parts: comma-separated subset of oracle,strategies,comparison,clutter")
+                   help="measure only these parts: comma-separated subset of "
+                        "oracle,strategies,comparison,clutter,future")
+    p.add_argument("--future-attempts", type=int, default=None,
+                   help="attempts per item in the future stage (AGILE vs HAF, wide; default --attempts)")
+    p.add_argument("--future-totes", type=int, default=None,
+                   help="totes per planner and robot in the future stage's clutter run (default 3)")
     p.add_argument("--merge", action="store_true",
                    help="merge the measured stages into the run saved in OUT/experiments.json (the rest is kept)")
     p.add_argument("--render-only", action="store_true",

@@ -160,6 +160,17 @@ def _goals(res: ExperimentResults, s: dict[str, Any]) -> list[dict[str, Any]]:
     else:
         goals.append({"goal": "clutter clearing", "target": ">= 85% of items", "measured": "not measured",
                       "met": None, "note": cl.get("why", "") or str(res.clutter.get("skipped", ""))})
+    fut = res.future if isinstance(res.future, dict) else {}
+    rows = [r for r in fut.get("isolated", {}).get("rows", []) if np.isfinite(r["achievable"].get("share", np.nan))]
+    if rows:
+        from .future_report import GOAL_SHARE
+
+        goals.append({"goal": "isolated items: AGILE and HAF with wide, share of the achievable",
+                      "target": f">= {GOAL_SHARE:g}%",
+                      "measured": "; ".join(f"{r['planner'].upper()} / {r['robot']} {r['achievable']['share']:.1f}%"
+                                            for r in rows),
+                      "met": bool(all(r["achievable"]["share"] >= GOAL_SHARE for r in rows)),
+                      "note": "the future stage ([future.md](future.md))"})
     return goals
 
 
@@ -341,6 +352,11 @@ def write_experiments(res: ExperimentResults, out_dir: str | Path, *, figures: b
         md += [f"Absent: {res.selector.get('why', '')}.", ""]
     paths["clutter_stow"] = _write(out / "clutter_stow.md", "\n".join(md))
 
+    # AGILE vs HAF with the wide gripper, Baxter and the UR5 (the future stage)
+    from .future_report import write_future
+
+    paths.update(write_future(res.future, out, figures=figures))
+
     # the evaluation package's report (Figures 4.4-4.8) and ours
     strategies = [res.trials[k] for k in ("cna+vacuum", "cna+pincher", "haf+pincher") if k in res.trials]
     if strategies:
@@ -416,6 +432,8 @@ def write_experiments(res: ExperimentResults, out_dir: str | Path, *, figures: b
         "- [AGILE vs HAF (Table 1.2, measured)](agile_vs_haf.md)",
         "- [The combined scheme: Table 4.7, try twice](combined.md) ([figure](combined.png))",
         "- [Clutter clearing, stow task, learned selector](clutter_stow.md)",
+        "- [AGILE vs HAF with the wide gripper, Baxter and the UR5, isolated and in clutter](future.md)"
+        + (" ([figure](future.png))" if res.future.get("present") else ""),
         "- [experiments.json](experiments.json): every number above and every attempt", "",
         "## Imprecision of these numbers", "",
         f"With {p.attempts} attempts an item's success % has a binomial standard error of up to "

@@ -46,7 +46,7 @@ QUICK_ITEMS = ("composition_book", "balloons", "duct_tape")
 ROBOT_PLANNERS = ("haf", "agile")
 
 #: The measured parts of a run, in order.
-STAGES = ("oracle", "strategies", "comparison", "clutter")
+STAGES = ("oracle", "strategies", "comparison", "clutter", "future")
 
 _TILT_DEG = 15.0  # an approach more than this off straight down counts as "tilted" (Table 1.2)
 
@@ -90,6 +90,17 @@ class ExperimentParams:
     obstacles : bool
         The trials pass the planners ``obstacles=``, the rest of the rendered frame
         (:func:`graspkit.evaluate.trials.frame_obstacles`).
+    future_items : tuple of str, optional
+        Isolated items of the ``future`` stage (AGILE vs HAF with ``wide``,
+        :mod:`graspkit.experiments.future`); default the ``wide``-compatible ones among ``items``.
+    future_attempts : int, optional
+        Attempts per item of the ``future`` stage (default ``attempts``).
+    future_totes : int
+        Totes per planner and robot judge of the ``future`` stage's clutter run (0: none).
+    future_tote_items : int or (int, int)
+        Items per tote (a range: each tote draws its count).
+    future_max_picks : int, optional
+        Cap on the picks per tote (default the harness's, ``2 * items + 2``).
 
     References
     ----------
@@ -113,6 +124,11 @@ class ExperimentParams:
     stow_runs: int = 2
     stages: tuple[str, ...] = STAGES
     obstacles: bool = True
+    future_items: tuple[str, ...] | None = None
+    future_attempts: int | None = None
+    future_totes: int = 3
+    future_tote_items: Any = (6, 10)
+    future_max_picks: int | None = None
 
     def __post_init__(self) -> None:
         bad = [st for st in self.stages if st not in STAGES]
@@ -126,12 +142,21 @@ class ExperimentParams:
                 f"{self.oracle_candidates}")
         if not 0.0 < self.oracle_min_fraction <= 1.0:
             raise InvalidParameterError(f"oracle_min_fraction must be in (0, 1], got {self.oracle_min_fraction}")
+        if self.future_attempts is not None and (not isinstance(self.future_attempts, (int, np.integer))
+                                                 or self.future_attempts < 1):
+            raise InvalidParameterError(f"future_attempts must be a positive integer or None, got {self.future_attempts!r}")
+        if not isinstance(self.future_totes, (int, np.integer)) or self.future_totes < 0:
+            raise InvalidParameterError(f"future_totes must be an integer >= 0, got {self.future_totes!r}")
 
 
 def quick_params(seed: int = 0, items: Sequence[str] | None = None, attempts: int = 2) -> ExperimentParams:
-    """The CI mode: 3 items (:data:`QUICK_ITEMS`), at most 2 attempts, a small oracle, no clutter."""
+    """The CI mode: 3 items (:data:`QUICK_ITEMS`), at most 2 attempts, a small oracle, no clutter.
+
+    The ``future`` stage runs 1 attempt on the first ``wide`` item and 1 tote of 3 items, at most 2 picks.
+    """
     return ExperimentParams(seed=seed, attempts=min(int(attempts), 2), items=tuple(items or QUICK_ITEMS)[:3],
-                            quick=True, oracle_placements=2, oracle_candidates=40, clutter=False)
+                            quick=True, oracle_placements=2, oracle_candidates=40, clutter=False,
+                            future_attempts=1, future_totes=1, future_tote_items=3, future_max_picks=2)
 
 
 @dataclass
@@ -149,6 +174,7 @@ class ExperimentResults:
     table_notes: dict[str, str] = field(default_factory=dict)
     selector: dict[str, Any] = field(default_factory=dict)
     clutter: dict[str, Any] = field(default_factory=dict)
+    future: dict[str, Any] = field(default_factory=dict)          # the future stage (graspkit.experiments.future)
     stage_s: dict[str, float] = field(default_factory=dict)
     wall_s: float = 0.0
     versions: dict[str, str] = field(default_factory=dict)
@@ -162,7 +188,7 @@ class ExperimentResults:
             "comparison": {k: v.to_dict() for k, v in self.comparison.items()},
             "planner_calls": self.planner_calls, "combined": self.combined, "table_4_7": self.table,
             "table_4_6": self.table_notes, "selector": self.selector, "clutter": _jsonable(self.clutter),
-            "notes": self.notes,
+            "future": _jsonable(self.future), "notes": self.notes,
         }
 
 
@@ -175,8 +201,8 @@ def load_experiments(path: str | Path) -> ExperimentResults:
 
     d = json.loads(Path(path).read_text())
     prm = dict(d["params"])
-    for key in ("items", "robot_planners", "compare_items"):
-        if prm.get(key) is not None:
+    for key in ("items", "robot_planners", "compare_items", "future_items", "future_tote_items"):
+        if isinstance(prm.get(key), list):
             prm[key] = tuple(prm[key])
     prm.setdefault("obstacles", False)  # runs saved before the option existed gave the planners none
     known = set(ExperimentParams.__dataclass_fields__)
@@ -191,6 +217,7 @@ def load_experiments(path: str | Path) -> ExperimentResults:
     res.table_notes = d.get("table_4_6", {})
     res.selector = d.get("selector", {})
     res.clutter = d.get("clutter", {})
+    res.future = d.get("future", {})
     res.stage_s = d.get("stage_s", {})
     res.wall_s = float(d.get("wall_s", 0.0))
     res.versions = d.get("versions", {})
@@ -219,9 +246,12 @@ def merge_results(old: ExperimentResults, new: ExperimentResults) -> ExperimentR
         old.planner_calls.update({k: v for k, v in new.planner_calls.items() if "(comparison)" in k})
     if "clutter" in stages:
         old.clutter = new.clutter
+    if "future" in stages:
+        old.future = new.future
     old.availability.update(new.availability)
     old.selector = new.selector
-    stage_keys = {"oracle": "oracle", "strategies": "strategies", "comparison": "agile_vs_haf", "clutter": "clutter_stow"}
+    stage_keys = {"oracle": "oracle", "strategies": "strategies", "comparison": "agile_vs_haf", "clutter": "clutter_stow",
+                  "future": "future"}
     for st in stages:
         if stage_keys[st] in new.stage_s:
             old.stage_s[f"{stage_keys[st]} (re-measured)"] = new.stage_s[stage_keys[st]]
@@ -555,6 +585,13 @@ def run_experiments(params: ExperimentParams | None = None, *, progress: bool | 
         res.clutter = {"skipped": "quick mode (clutter and stow are not run)"}
     else:
         res.clutter = {"skipped": "not requested (clutter stage off)"}
+    if "future" in p.stages:
+        from .future import run_future
+
+        t0 = time.perf_counter()
+        with tqdm(total=None, disable=not progress, desc="AGILE vs HAF, wide", unit="run") as bar3:
+            res.future = run_future(p, lambda label: (bar3.set_postfix_str(label), bar3.update(1)))
+        res.stage_s["future"] = time.perf_counter() - t0
     res.wall_s = time.perf_counter() - t_start
     return res
 
