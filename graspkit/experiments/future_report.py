@@ -122,7 +122,8 @@ def plot_future(fut: Mapping[str, Any], path: str | Path) -> Path:
     bars(axes[0], iso, lambda r: r["achievable"].get("share"), "Isolated items: share of the achievable",
          "% of the oracle's success")
     axes[0].axhline(GOAL_SHARE, color="k", ls="--", lw=1, label=f"goal: {GOAL_SHARE:g} %")
-    axes[0].legend(fontsize=8, loc="upper center", bbox_to_anchor=(1.1, -0.1), ncol=4, frameon=False)
+    handles, names = axes[0].get_legend_handles_labels()
+    fig.legend(handles, names, fontsize=8, loc="lower center", ncol=4, frameon=False)
     clu = [r for r in fut.get("clutter", {}).get("rows", []) if not r.get("skipped")]
     bars(axes[1], clu, lambda r: r["percent_cleared"], "Clutter: items cleared", "% of the items in the totes")
     ax = axes[2]
@@ -144,7 +145,7 @@ def plot_future(fut: Mapping[str, Any], path: str | Path) -> Path:
     ax.grid(axis="y", alpha=0.3, which="both")
     fig.suptitle(f"AGILE vs HAF with the wide gripper: {len(fut.get('items', []))} isolated items x "
                  f"{fut.get('attempts', '?')} attempts, {fut.get('totes', '?')} totes", fontsize=11)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.06, 1.0, 1.0))
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return Path(path)
