@@ -153,3 +153,20 @@ def test_future_params_validate_and_merge():
     assert merged.future["present"] and merged.oracle == {"a": {}}
     assert merged.params.stages == ("oracle", "future") and merged.stage_s["future (re-measured)"] == 3.0
     assert merged.to_dict()["future"]["isolated"]["rows"][0]["planner"] == "agile"
+
+
+def test_cli_runs_the_future_stage_alone(tmp_path):
+    import json
+
+    from graspkit.cli import main
+
+    # composition_book does not suit ``wide`` and no tote is asked for: the stage runs, with nothing to measure
+    assert main(["experiments", "--out", str(tmp_path), "--stages", "future", "--items", "composition_book",
+                 "--future-totes", "0", "--future-attempts", "2", "--no-figures", "--no-progress"]) == 0
+    doc = json.loads((tmp_path / "experiments.json").read_text())
+    assert doc["params"]["stages"] == ["future"] and doc["params"]["future_totes"] == 0
+    fut = doc["future"]
+    assert fut["present"] and fut["items"] == [] and fut["attempts"] == 2 and fut["totes"] == 0
+    assert fut["isolated"]["rows"] == [] and fut["clutter"]["rows"] == []
+    assert "](future.md)" in (tmp_path / "index.md").read_text()
+    assert "## Isolated items" in (tmp_path / "future.md").read_text()
