@@ -71,7 +71,7 @@ LENET_FLOATS: dict[str, int] = {
 #: What the script reads from GPD's stdout.
 GPD_PATTERNS: dict[str, re.Pattern[str]] = {
     "points": re.compile(r"Processing cloud with (\d+) points"),
-    "candidates": re.compile(r"Generated (\d+) grasp candidates"),
+    "hand_sets": re.compile(r"Generated (\d+) hand sets"),
     "classified": re.compile(r"Created (\d+) images"),
     "returned": re.compile(r"Selected the (\d+) best grasps"),
     "self_total_s": re.compile(r"TOTAL: ([0-9.]+)s"),
@@ -280,19 +280,22 @@ def main(argv: list[str] | None = None) -> int:
         cfgs = {n: write_config(src, weights, n, workdir / f"gpd_{n}_samples.cfg") for n in args.samples}
         first = DATA / CLOUDS[args.clouds[0]][0]  # one untimed process pages GPD's libraries in
         run_gpd(binary, cfgs[min(cfgs)], gpd_input(first, graspkit.read_cloud(first), workdir), workdir, args.timeout)
-        results = {}
+        commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
+                                text=True).stdout.strip()
+        results: dict[str, Any] = {}
+        report = {"uptime_before": before, "uptime_after": None, "elapsed_s": None,
+                  "graspkit_commit": commit, "gpd_binary": str(binary), "gpd_source": str(src),
+                  "gpd_weights": str(weights), "gpd_weights_kind": weights_kind,
+                  "gpd_config": cfgs[min(cfgs)].read_text(), "gpd_runs": args.gpd_runs,
+                  "agile_runs": args.agile_runs, "cpus": os.cpu_count(), "python": platform.python_version(),
+                  "numpy": np.__version__, "clouds": results}
         for name in args.clouds:
             results[name] = compare(name, args, binary, cfgs, workdir)
             print(f"# {name}: done after {time.perf_counter() - t_start:.0f} s", file=sys.stderr, flush=True)
-        cfg_text = cfgs[min(cfgs)].read_text()
+            if args.out is not None:  # after every cloud, so a long run that is stopped keeps its clouds
+                args.out.write_text(json.dumps(report, indent=1) + "\n")
     after = uptime()
-    commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
-                            text=True).stdout.strip()
-    report = {"uptime_before": before, "uptime_after": after, "elapsed_s": time.perf_counter() - t_start,
-              "graspkit_commit": commit, "gpd_binary": str(binary), "gpd_source": str(src),
-              "gpd_weights": str(weights), "gpd_weights_kind": weights_kind, "gpd_config": cfg_text,
-              "gpd_runs": args.gpd_runs, "agile_runs": args.agile_runs, "cpus": os.cpu_count(),
-              "python": platform.python_version(), "numpy": np.__version__, "clouds": results}
+    report.update(uptime_after=after, elapsed_s=time.perf_counter() - t_start)
     if args.out is not None:
         args.out.write_text(json.dumps(report, indent=1) + "\n")
     print(f"GPD {binary} (weights: {weights_kind}), medians of {args.gpd_runs} whole processes; graspkit "
