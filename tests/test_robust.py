@@ -10,7 +10,7 @@ from graspkit.robust import (RobustParams, estimate_mass, p_success, perturbatio
                              soft_pinch_success)
 from graspkit.transforms import pose_from_rt
 
-TIGHT = 1.0 - RobustParams().porous_share  # every suction p_success carries the chance of a porous surface
+TIGHT = 1.0 - RobustParams().porous_chance(RobustParams().soft_share)  # suction's chance of a porous surface (prior)
 DOWN = np.array([[1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]])  # top-down: z = -z_world
 
 

@@ -130,22 +130,37 @@ def test_picker_prefers_the_pincher_on_a_porous_soft_looking_segment():
     assert plan.fallback and plan.fallback[0].gripper == "vacuum"
 
 
-def test_picker_sends_a_rigid_hand_weight_to_the_vacuum_although_the_soft_pinch_claims_more():
+def test_picker_sends_a_rigid_hand_weight_to_the_vacuum_although_a_soft_pinch_would_claim_more():
     from graspkit.evaluate.trials import frame_obstacles
+    from graspkit.robust import RobustParams
     from graspkit.scene import make_scene, render, segment
-    from graspkit.strategy.picker import SOFT_PRIOR, Picker
+    from graspkit.strategy.picker import Picker
 
     scene = make_scene(["hand_weight"], rng=1)
     frame = render(scene, rng=2)
     seg = segment(frame, scene.items[0].label, rng=3)
     obs = frame_obstacles(frame, seg)
+    soft = graspkit.plan_grasps(seg, "cna", "pincher", rng=0, obstacles=obs, soft=True)
     pinch = graspkit.plan_grasps(seg, "cna", "pincher", rng=0, obstacles=obs)
     suction = graspkit.plan_grasps(seg, "cna", "vacuum", rng=0, obstacles=obs)
-    assert len(pinch) and len(suction)
-    # the soft pinch finds a spot to sink into more surely than the cup finds a seal (the weight is
-    # rigid: the fingers would land on it) ...
-    assert pinch.meta["p_success"][0] > suction.meta["p_success"][0] + 0.05
+    assert len(soft) and len(pinch) and len(suction)
+    # judged as soft, the pinch finds a spot to sink into more surely than the cup finds a seal
+    # (the weight is rigid: the fingers would land on it) ...
+    assert soft.meta["p_success"][0] > suction.meta["p_success"][0] + 0.05
+    # ... but by default a segment that does not look soft is soft only with the catalog's chance
+    assert pinch.meta["p_success"][0] < suction.meta["p_success"][0]
     plan = Picker(rng=0).plan(seg, obstacles=obs)
-    # ... but a segment that does not look soft is soft only with the catalog's prior chance
-    assert plan.softness < SOFT_PRIOR and plan.strategy.gripper == "vacuum"
+    assert plan.softness < RobustParams().soft_share and plan.strategy.gripper == "vacuum"
     assert plan.fallback and plan.fallback[0].gripper == "pincher"
+
+
+def test_the_suction_seal_chance_follows_the_chance_that_the_item_is_soft():
+    from graspkit.robust import RobustParams, p_success
+
+    poses = graspkit.plan_grasps(BOX, "cna", "vacuum", rng=0).poses[:3]
+    got = {s: p_success(poses, BOX, "vacuum", soft=s, rng=0)["p_success"] for s in (None, 0.0, 0.25, 1.0)}
+    rp = RobustParams()
+    assert (got[0.0] > 0).all()
+    np.testing.assert_allclose(got[1.0], got[0.0] * (1 - rp.porous_if_soft) / (1 - rp.porous_if_rigid))
+    np.testing.assert_allclose(got[None], got[0.25])  # unknown: the catalog's share of soft items
+    np.testing.assert_allclose(got[None], got[0.0] * (1 - 0.125) / (1 - rp.porous_if_rigid))

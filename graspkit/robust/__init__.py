@@ -54,8 +54,10 @@ from .suction import suction_success
 __all__ = ["RobustParams", "perturbations", "estimate_mass", "p_success", "rank_robust", "soft_share", "SoftPinch",
            "soft_pinch", "soft_pinch_success"]
 
-def soft_share(soft: bool | float) -> float:
-    """The chance that the item is soft, from ``soft`` (True = 1, False = 0, or a share in [0, 1])."""
+def soft_share(soft: bool | float | None) -> float:
+    """The chance that the item is soft, from ``soft`` (True = 1, False or None = 0, or a share in [0, 1])."""
+    if soft is None:
+        return 0.0
     if isinstance(soft, (bool, np.bool_)):
         return float(soft)
     if isinstance(soft, (int, float, np.integer, np.floating)) and np.isfinite(soft) and 0.0 <= soft <= 1.0:
@@ -76,7 +78,7 @@ def p_success(
     rng: None | int | np.random.Generator = None,
     up: Any = (0.0, 0.0, 1.0),
     mass: float | None = None,
-    soft: bool | float = False,
+    soft: bool | float | None = None,
     floor_height: float | None = None,
     params: RobustParams | None = None,
     sweep: SweepParams | None = None,
@@ -104,10 +106,12 @@ def p_success(
     up : (3,) float
     mass : float, optional
         Item mass (kg); default from the segment (:func:`estimate_mass`).
-    soft : bool or float
-        Two fingers: the chance that the item is soft.  True (1): the pinch model alone; False (0):
-        the rigid antipodal model alone; in between, the per-pose success is
-        ``soft * pinch + (1 - soft) * antipodal`` (an item of unknown material).
+    soft : bool, float or None
+        The chance that the item is soft.  Two fingers: True (1): the pinch model alone; False (0)
+        or None: the rigid antipodal model alone; in between, the per-pose success is
+        ``soft * pinch + (1 - soft) * antipodal`` (an item of unknown material).  Suction: it sets
+        the chance that the surface leaks (:meth:`RobustParams.porous_chance`); None (unknown)
+        takes the catalog's ``params.soft_share``.
     floor_height : float, optional
         Support height along ``up`` (soft items and the mass estimate).
     params : RobustParams, optional
@@ -138,7 +142,7 @@ def p_success(
         if g.is_suction:
             m, com = estimate_mass(pts, up=u, floor_height=floor_height, params=p)
             out = suction_success(P, ObstacleIndex(seg, 0.01), g, u, float(mass) if mass else m, com, dp, dR, p,
-                                  spread=0.0 if mass else p.density_log_sd)
+                                  spread=0.0 if mass else p.density_log_sd, soft=None if soft is None else share)
         else:
             out = {}
             if share < 1.0:
@@ -171,7 +175,7 @@ def rank_robust(
     rng: None | int | np.random.Generator = None,
     up: Any = (0.0, 0.0, 1.0),
     mass: float | None = None,
-    soft: bool | float = False,
+    soft: bool | float | None = None,
     rank: str = "robust",
     floor_height: float | None = None,
     params: RobustParams | None = None,

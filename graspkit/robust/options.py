@@ -146,8 +146,8 @@ def finish_pool(pool: Grasps, points: Any, gripper: GripperSpec, options: Robust
     head = pool.take(np.arange(min(len(pool), POOL_SIZE))) if len(pool) > POOL_SIZE else pool
     head.info = dict(pool.info)
     n = len(head)
-    share: float = bool(soft)
-    if soft and options.soft is None:  # pinches the caller did not ask for: the item may well be rigid
+    share: bool | float | None = options.soft if gripper.is_suction else bool(soft)  # suction: None is the prior
+    if soft and options.soft is None and not gripper.is_suction:  # pinches the caller did not ask for: the item may well be rigid
         share = soft_chance(points if segment is None else segment, up)
     out = rank_robust(head, points, gripper, obstacles=options.obstacles, imprecision=options.imprecision, rng=rng,
                       up=up, mass=options.mass, soft=share, rank=options.rank, floor_height=floor_height)

@@ -61,10 +61,15 @@ class RobustParams:
         share of deformable items among the 40 catalog items.  Geometry does not tell a cloth from
         a book in a depth image (docs/robust.md), so a default pinch is judged as soft with this
         chance and as a rigid antipodal grasp otherwise.
-    porous_share : float
-        Chance that an item's surface leaks air through (porous, mesh, fabric): 0.125, the share of
-        porous items among the 40 catalog items.  Depth shows no material, so every suction
-        ``p_success`` is multiplied by ``1 - porous_share``.
+    porous_if_soft : float
+        Chance that a soft item's surface leaks air through (fabric, mesh, sponge): 0.4, 4 of the
+        10 deformable catalog items are porous.
+    porous_if_rigid : float
+        The same for a rigid item: 1/30, 1 of the 30 rigid catalog items (the mesh cup).  Depth
+        shows no material, so every suction ``p_success`` is multiplied by the chance that the
+        surface seals, ``1 - (s * porous_if_soft + (1 - s) * porous_if_rigid)`` with ``s`` the
+        chance that the item is soft (:meth:`porous_chance`); at ``s = soft_share`` that is
+        ``1 - 0.125``, the catalog's 5 porous items of 40.
     max_mass : float
         Cap on the estimated mass (kg): 2.0 (assumption: twice the heaviest catalog item, 0.95 kg).
     min_mass : float
@@ -98,7 +103,8 @@ class RobustParams:
     density: float = 250.0
     density_log_sd: float = 1.0
     soft_share: float = 0.25
-    porous_share: float = 0.125
+    porous_if_soft: float = 0.4
+    porous_if_rigid: float = 1.0 / 30.0
     max_mass: float = 2.0
     min_mass: float = 0.02
     finger_friction: float = 0.35
@@ -114,7 +120,8 @@ class RobustParams:
                              ("lift_accel", 0.0, 20.0), ("safety_factor", 1.0, 10.0),
                              ("seal_tolerance", 1e-4, 0.02), ("max_seal_tilt_deg", 1.0, 89.0),
                              ("height_cell", 1e-3, 0.02), ("density", 1.0, 2e4), ("density_log_sd", 0.0, 3.0),
-                             ("soft_share", 0.0, 1.0), ("porous_share", 0.0, 1.0),
+                             ("soft_share", 0.0, 1.0), ("porous_if_soft", 0.0, 1.0),
+                             ("porous_if_rigid", 0.0, 1.0),
                              ("max_mass", 1e-3, 100.0),
                              ("min_mass", 1e-4, 100.0), ("finger_friction", 0.01, 3.0), ("pad_depth", 1e-4, 0.02),
                              ("contact_depth", 1e-3, 0.5), ("soft_reach", 0.0, 0.05),
@@ -129,6 +136,10 @@ class RobustParams:
         if self.min_mass > self.max_mass:
             raise InvalidParameterError(f"RobustParams.min_mass ({self.min_mass}) must not exceed max_mass "
                                         f"({self.max_mass})")
+
+    def porous_chance(self, soft: float) -> float:
+        """Chance that the surface leaks, for an item that is soft with chance ``soft``."""
+        return float(soft) * self.porous_if_soft + (1.0 - float(soft)) * self.porous_if_rigid
 
 
 def check_imprecision(imprecision: Any) -> tuple[float, float]:

@@ -71,14 +71,15 @@ def _spacing(pts: np.ndarray, n: int = 1000, k: int = 6) -> float:
 
 
 def suction_success(poses: np.ndarray, index: ObstacleIndex, g: GripperSpec, up: np.ndarray, mass: float,
-                    com: np.ndarray, dp: np.ndarray, dR: np.ndarray, p: RobustParams, *, spread: float = 0.0
-                    ) -> dict[str, np.ndarray]:
+                    com: np.ndarray, dp: np.ndarray, dR: np.ndarray, p: RobustParams, *, spread: float = 0.0,
+                    soft: float | None = None) -> dict[str, np.ndarray]:
     """Per-pose success ``(M, K)`` of suction grasps and its factors.
 
     ``mass`` (kg) is the item's mass, or with ``spread > 0`` the median of a log-normal prior on it
     (``spread`` the standard deviation of its log): the wrench factor is then the chance that the
     mass stays below the seal's critical mass divided by the safety factor, so an off-centre
-    seal pays for the chance that the item is heavier than it looks."""
+    seal pays for the chance that the item is heavier than it looks.  ``soft`` is the chance that
+    the item is soft (default ``p.soft_share``), which sets the chance that its surface leaks."""
     M, K = len(poses), len(dp)
     ring, radii, dr = _lip_layout(g, p)
     J, I = ring.shape[:2]
@@ -154,7 +155,7 @@ def suction_success(poses: np.ndarray, index: ObstacleIndex, g: GripperSpec, up:
     f_plan = np.clip(2.0 - 2.0 * rms / p.seal_tolerance, 0.0, 1.0)
     f_tilt = np.clip((p.max_seal_tilt_deg - tilt) / (0.2 * p.max_seal_tilt_deg), 0.0, 1.0)
     f_tilt = np.where(n_present >= 3, f_tilt, 0.0)
-    tight = 1.0 - p.porous_share  # the surface holds a vacuum (material unseen)
+    tight = 1.0 - p.porous_chance(p.soft_share if soft is None else soft)  # the surface holds a vacuum (material unseen)
     return {"success": tight * f_seal * f_plan * f_tilt * f_wrench, "coverage": ok.mean(axis=(2, 3)),
             "overhang": 1.0 - present.mean(axis=2), "planarity": rms, "wrench_use": use}
 

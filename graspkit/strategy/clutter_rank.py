@@ -83,7 +83,7 @@ def judge_block(grasps: Grasps, gripper: GripperSpec, item_points: np.ndarray, i
     res = p_success(kept.poses, item_points, gripper, obstacles=None if gripper.is_suction else index,
                     walls=None if gripper.is_suction else walls, imprecision=params.imprecision,
                     samples=params.samples, rng=rng, up=up, floor_height=floor_height, sweep=sweep, mass=mass,
-                    soft=soft and not gripper.is_suction)
+                    soft=None if gripper.is_suction else soft)
     ps = res["p_success"]
     if gripper.is_suction:  # the cup's own chance ignores the neighbours: clear them at every perturbed pose too
         dp, dR = perturbations(params.imprecision, params.samples, rng)

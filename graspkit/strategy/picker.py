@@ -22,12 +22,7 @@ from .._validate import as_rng
 from ..planners import plan_grasps
 from .table import DEFAULT_STRATEGIES, Strategy, StrategyTable
 
-__all__ = ["Picker", "PickPlan", "TraceEntry", "Selector", "ARM_FOR_GRIPPER", "SOFT_PRIOR", "picker_unnamed"]
-
-#: The chance that an unnamed item is soft before its geometry is seen: 10 of the 40 items of the
-#: ARC'17 catalog are deformable (``graspkit/data/items_arc2017.json``, ``deformable``).  The
-#: Picker uses ``max(softness, SOFT_PRIOR)`` to weigh the vacuum against the soft pinch.
-SOFT_PRIOR = 0.25
+__all__ = ["Picker", "PickPlan", "TraceEntry", "Selector", "ARM_FOR_GRIPPER", "picker_unnamed"]
 
 #: The thesis's arms: the Pincher on the left, the vacuum on the right (section 3.2).
 ARM_FOR_GRIPPER = {"pincher": "left", "vacuum": "right"}
@@ -158,18 +153,17 @@ class Picker:
 
         With no item name and no selector, the two first-priority strategies (CNA with the
         vacuum, CNA with the Pincher) are both planned, and the one whose best grasp has the
-        higher chance of success goes first.  Each gripper's chance assumes something about
-        the material that geometry cannot see: the suction model assumes the surface seals (a
-        porous or film-wrapped item seals on the screen and leaks in reality), the soft pinch
-        assumes the fingertips sink into soft material (on a rigid item wider than the opening
-        they land on it).  So both are weighted by the chance that the item is soft,
-        ``s = max(softness, SOFT_PRIOR)``: the vacuum's by ``1 - s``, the Pincher's by ``s``.
-        ``softness`` in [0, 1] says how soft or porous the segment looks
-        (:func:`graspkit.strategy.features.softness`: local roughness, the residual of the best
-        plane, and the share of holes inside the footprint's hull); :data:`SOFT_PRIOR` is the
-        share of deformable items in the ARC'17 catalog, the floor for an item that does not
-        look soft.  The other strategies follow in the thesis's order.  A named item
-        that the catalog passport marks deformable is planned with ``soft=True``.
+        higher chance of success goes first.  Each chance carries what geometry cannot see of the
+        material.  The default pinch is judged soft with the chance
+        :func:`graspkit.robust.options.soft_chance` (the catalog's 0.25 share of deformable items,
+        or more where the segment looks soft) and rigid otherwise; CNA does this itself.  The
+        suction chance assumes a surface that seals, so it is multiplied by ``1 - softness``, the
+        segment's softness score (:func:`graspkit.strategy.features.softness`, in [0, 1]: local
+        roughness, the residual of the best plane, and the share of holes inside the footprint's
+        hull), which rises on exactly what breaks a seal: wrinkles, mesh and holes.
+        The two chances are then compared as they are.  The other strategies follow in the
+        thesis's order.  A named item that the catalog passport marks deformable is planned with
+        ``soft=True``.
 
         Parameters
         ----------
@@ -231,7 +225,7 @@ class Picker:
 
     def _compare(self, cloud: Any, strategies: list[Strategy], robust: dict[str, Any]
                  ) -> tuple[list[Strategy], dict[int, tuple[Grasps, float]], float | None]:
-        """Order the first strategy of each gripper by best ``p_success`` (the vacuum's discounted by softness)."""
+        """Order the first strategy of each gripper by best ``p_success`` (the suction's by ``1 - softness``)."""
         from .features import softness
 
         firsts: dict[str, int] = {}
@@ -251,9 +245,7 @@ class Picker:
             soft = softness(cloud.points, up=self.up)[0] if len(cloud.points) >= 10 else 0.0
         except GraspkitError:
             soft = 0.0
-        p_soft = max(soft, SOFT_PRIOR)
-        value = {k: best[k] * (1.0 - p_soft) if get_gripper(strategies[k].gripper).is_suction else best[k] * p_soft
-                 for k in best}
+        value = {k: best[k] * (1.0 - soft) if get_gripper(strategies[k].gripper).is_suction else best[k] for k in best}
         first = max(sorted(value), key=lambda k: value[k])  # ties keep the thesis's order
         order = [first] + [k for k in range(len(strategies)) if k != first]
         return [strategies[k] for k in order], {order.index(k): v for k, v in done.items()}, soft
