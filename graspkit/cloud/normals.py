@@ -186,6 +186,28 @@ def _smallest_eigvec(c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return normals if n else np.empty((0, 3)), curvature
 
 
+def smallest_eigvecs(cov: np.ndarray) -> np.ndarray:
+    """Unit eigenvector of the smallest eigenvalue of each symmetric 3 x 3 matrix (sign arbitrary).
+
+    The closed form of :func:`estimate_normals` (LAPACK for nearly repeated eigenvalues), in
+    place of a batched ``np.linalg.eigh``; an all-zero matrix gives ``(1, 0, 0)``, as ``eigh`` does.
+
+    Parameters
+    ----------
+    cov : (N, 3, 3) float
+
+    Returns
+    -------
+    (N, 3) float
+    """
+    c = np.stack([cov[:, 0, 0], cov[:, 0, 1], cov[:, 0, 2], cov[:, 1, 1], cov[:, 1, 2], cov[:, 2, 2]])
+    n, _ = _smallest_eigvec(np.ascontiguousarray(c, dtype=np.float64))
+    bad = ~np.isfinite(n).all(axis=1)
+    if bad.any():
+        n[bad] = (1.0, 0.0, 0.0)
+    return n
+
+
 # -- covariances -----------------------------------------------------------------------------------
 _PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
 
@@ -474,5 +496,4 @@ def knn_normals(tree: cKDTree, points: np.ndarray, k: int, query: np.ndarray | N
     nb = points[idx.reshape(len(q), k)]
     d = nb - nb.mean(axis=1, keepdims=True)
     cov = np.matmul(d.transpose(0, 2, 1), d)
-    _, vecs = np.linalg.eigh(cov)
-    return vecs[:, :, 0]
+    return smallest_eigvecs(cov)

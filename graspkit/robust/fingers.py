@@ -14,6 +14,7 @@ import numpy as np
 from ..collision import (ObstacleIndex, SweepParams, Walls, candidate_pairs, frame_coordinates, local_pairs,
                          swept_collisions, tool_part_codes)
 from ..grippers import GripperSpec
+from ..cloud.normals import smallest_eigvecs
 from .params import RobustParams
 
 __all__ = ["parallel_success", "perturbed_poses"]
@@ -41,6 +42,20 @@ def _pair_grow(q: np.ndarray, t: float, chord: float) -> np.ndarray:
     return (t + chord * np.linalg.norm(q, axis=1)) / max(1.0 - chord, 1e-6) + 1e-4
 
 
+def _smallest_eigvec2(c: np.ndarray) -> np.ndarray:
+    """Unit eigenvector of the smallest eigenvalue of each symmetric 2 x 2 matrix ``(n, 2, 2)``."""
+    a, b, d = c[:, 0, 0], c[:, 0, 1], c[:, 1, 1]
+    lam = 0.5 * (a + d) - np.hypot(0.5 * (a - d), b)
+    u = np.stack([b, lam - a], -1)  # both rows of (A - lam I) rotated; take the longer
+    w = np.stack([lam - d, b], -1)
+    nu, nw = np.einsum("ij,ij->i", u, u), np.einsum("ij,ij->i", w, w)
+    v = np.where((nu >= nw)[:, None], u, w)
+    nv = np.sqrt(np.maximum(nu, nw))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        v = v / nv[:, None]
+    return np.where((nv > 0)[:, None] & np.isfinite(v), v, np.array([1.0, 0.0]))
+
+
 def _patch_normals(n_idx: np.ndarray, loc: np.ndarray, sel: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
     """Contact-patch normals ``(size, 3)`` (tool frame) and point counts from per-entry moments.
 
@@ -53,11 +68,9 @@ def _patch_normals(n_idx: np.ndarray, loc: np.ndarray, sel: np.ndarray, size: in
     d = v - mean[idx]
     cov = np.stack([np.bincount(idx, d[:, i] * d[:, j], size) for i in range(3) for j in range(3)], -1)
     cov = cov.reshape(size, 3, 3) / np.maximum(cnt, 1)[:, None, None]
-    _, vec = np.linalg.eigh(cov + 1e-12 * np.eye(3))
-    n3 = vec[..., 0]
+    n3 = smallest_eigvecs(cov + 1e-12 * np.eye(3))
     c2 = cov[:, :2, :2]
-    _, v2 = np.linalg.eigh(c2 + 1e-12 * np.eye(2))
-    n2 = np.concatenate([v2[..., 0], np.zeros((size, 1))], axis=1)
+    n2 = np.concatenate([_smallest_eigvec2(c2), np.zeros((size, 1))], axis=1)
     face_on = np.abs(n3[:, 2]) > np.cos(np.pi / 4)
     n = np.where(face_on[:, None], n2, n3)
     return np.where((cnt >= 3)[:, None], n, np.array([1.0, 0.0, 0.0])), cnt

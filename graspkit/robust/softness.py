@@ -7,6 +7,9 @@ Thesis sections 4.1.1 (porous and soft items fail with the vacuum) and 5.2.
 
 from __future__ import annotations
 
+import hashlib
+import threading
+from collections import OrderedDict
 from typing import Any
 
 import numpy as np
@@ -18,6 +21,13 @@ __all__ = ["SOFTNESS_RAMPS", "softness"]
 
 _VOXEL = 0.004
 _THRESH = 0.005
+
+# The last few scores, by the segment's bytes: one pick decision asks for the same segment's score
+# twice (CNA's default pinch judges its soft chance, the Picker weighs the cup by it).
+_MEMO: OrderedDict[bytes, tuple[float, dict[str, float]]] = OrderedDict()
+_MEMO_LOCK = threading.Lock()
+_MEMO_SIZE = 8
+_MEMO_MAX_POINTS = 1_000_000
 
 #: The geometric features of :func:`softness`, with the ramp (low, high) that maps each to [0, 1].
 SOFTNESS_RAMPS: dict[str, tuple[float, float]] = {
@@ -60,6 +70,28 @@ def softness(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), rng: Any = 0) -> 
     features : dict of str to float
         The three raw features.
     """
+    pts = as_points(points, min_points=10)
+    u = check_up(up)
+    key = None
+    if len(pts) <= _MEMO_MAX_POINTS and isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
+        h = hashlib.blake2b(np.ascontiguousarray(pts).tobytes(), digest_size=16)
+        h.update(np.asarray(u, dtype=np.float64).tobytes() + repr((pts.shape, rng)).encode())
+        key = h.digest()
+        with _MEMO_LOCK:
+            hit = _MEMO.get(key)
+            if hit is not None:
+                _MEMO.move_to_end(key)
+                return hit[0], dict(hit[1])
+    out = _softness(pts, u, rng)
+    if key is not None:  # a seeded score (rng=None or a Generator draws afresh: nothing to reuse)
+        with _MEMO_LOCK:
+            _MEMO[key] = (out[0], dict(out[1]))
+            while len(_MEMO) > _MEMO_SIZE:
+                _MEMO.popitem(last=False)
+    return out
+
+
+def _softness(pts: np.ndarray, u: np.ndarray, rng: Any) -> tuple[float, dict[str, float]]:
     from scipy.spatial import Delaunay, QhullError
 
     from ..cloud.filters import voxel_downsample
@@ -67,8 +99,6 @@ def softness(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), rng: Any = 0) -> 
     from ..cloud.sac import fit
     from ..transforms import orthonormal_axis
 
-    pts = as_points(points, min_points=10)
-    u = check_up(up)
     down = voxel_downsample(pts, _VOXEL) if len(pts) > 200 else pts
     if len(down) < 10:
         down = pts
@@ -82,7 +112,11 @@ def softness(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), rng: Any = 0) -> 
         resid = _THRESH
     e1 = orthonormal_axis(u)
     uv = np.column_stack([pts @ e1, pts @ np.cross(u, e1)])
-    cells = np.unique(np.floor(uv / 0.01).astype(np.int64), axis=0)
+    ij = np.floor(uv / 0.01).astype(np.int64)
+    ij -= ij.min(axis=0)
+    span = int(ij[:, 1].max()) + 1
+    flat = np.unique(ij[:, 0] * span + ij[:, 1])  # one sort of packed keys, not a row-wise unique
+    cells = np.column_stack([flat // span, flat % span])
     holes = 0.0
     if len(cells) >= 4:
         lo, hi = cells.min(axis=0), cells.max(axis=0)
