@@ -264,3 +264,29 @@ def test_soft_share_mixes_the_pinch_and_the_rigid_models():
     with pytest.raises(InvalidParameterError, match="soft"):
         p_success(poses, cloth, PINCHER, soft=1.5)
     assert soft_chance(cloth) >= RobustParams().soft_share
+
+
+def test_two_by_two_smallest_eigenvector_matches_lapack():
+    from graspkit.robust.fingers import _smallest_eigvec2
+
+    gen = np.random.default_rng(4)
+    a = gen.normal(size=(400, 2, 2))
+    a = a @ a.transpose(0, 2, 1)
+    a[:2] = 0.0
+    v = _smallest_eigvec2(a)
+    _, w = np.linalg.eigh(a[2:])
+    np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", v[2:], w[:, :, 0])), 1.0, atol=1e-9)
+    np.testing.assert_allclose(v[:2], [[1.0, 0.0], [1.0, 0.0]])
+
+
+def test_softness_memo_returns_the_same_score_and_a_copy_of_the_features():
+    from graspkit.robust import softness as S
+
+    gen = np.random.default_rng(5)
+    pts = np.column_stack([gen.uniform(0, 0.1, (800, 2)), gen.normal(0.02, 0.002, 800)])
+    first = S.softness(pts)
+    again = S.softness(pts.copy())
+    assert again == first
+    again[1]["roughness"] = -1.0  # the caller's dict is its own
+    assert S.softness(pts)[1]["roughness"] == first[1]["roughness"]
+    assert S.softness(pts, rng=1)[0] == S._softness(pts, np.array([0.0, 0.0, 1.0]), 1)[0]

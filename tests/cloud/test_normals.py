@@ -352,3 +352,19 @@ def test_split_inside_a_pool_thread_runs_inline(monkeypatch):
     monkeypatch.setattr(_split, "n_workers", lambda: 2)
     inner = _split.run_parallel(lambda x: _split.run_parallel(lambda y: y + x, [1, 2]), [10, 20])
     assert inner == [[11, 12], [21, 22]]  # no deadlock: the nested call does not wait on the pool
+
+
+def test_smallest_eigvecs_match_lapack_up_to_sign() -> None:
+    from graspkit.cloud.normals import smallest_eigvecs
+
+    gen = np.random.default_rng(3)
+    a = gen.normal(size=(500, 3, 3))
+    a = a @ a.transpose(0, 2, 1)
+    a[:3] = 0.0  # zero matrices: (1, 0, 0), as eigh gives
+    a[3:6] = np.eye(3)  # repeated eigenvalues go to LAPACK
+    a[6:9] = np.diag([1.0, 1.0, 1e-9])  # a flat patch
+    n = smallest_eigvecs(a)
+    _, v = np.linalg.eigh(a)
+    np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", n[6:], v[6:, :, 0])), 1.0, atol=1e-9)
+    np.testing.assert_allclose(n[:3], np.tile([1.0, 0.0, 0.0], (3, 1)))
+    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-12)
