@@ -145,13 +145,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rounds", type=int, default=40)
     ap.add_argument("--before", type=Path, default=None, help="another checkout to compare (its graspkit/)")
     args = ap.parse_args(argv)
-    r = interleaved(args.rounds, args.before)
-    line = (f"voxel grid 5 mm, 192k points: graspkit {r['graspkit_median_ms']:.2f} ms (best {r['graspkit_best_ms']:.2f})"
-            f"  Open3D {r['open3d_median_ms']:.2f} ms (best {r['open3d_best_ms']:.2f})  per-run ratio {r['graspkit_ratio']:.2f}")
-    if "before_ratio" in r:
-        line += f"  | before {r['before_median_ms']:.2f} ms, ratio {r['before_ratio']:.2f}"
-    print(line)
+    print(peer_line("voxel grid 5 mm, 192k points:", interleaved(args.rounds, args.before), digits=2))
     return 0
+
+
+def peer_line(label: str, r: dict, digits: int = 1) -> str:
+    """One line of an interleaved run: graspkit and Open3D medians and bests, the per-run ratio, and the
+    other checkout's median and ratio when it was timed too."""
+    w = digits + 5
+    line = (f"{label} graspkit {r['graspkit_median_ms']:{w}.{digits}f} ms (best {r['graspkit_best_ms']:.{digits}f})"
+            f"  Open3D {r['open3d_median_ms']:{w}.{digits}f} ms (best {r['open3d_best_ms']:.{digits}f})"
+            f"  per-run ratio {r['graspkit_ratio']:.2f}")
+    if "before_ratio" in r:
+        line += f"  | before {r['before_median_ms']:{w}.{digits}f} ms, ratio {r['before_ratio']:.2f}"
+    return line
 
 
 if __name__ == "__main__":

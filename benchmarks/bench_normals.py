@@ -29,7 +29,7 @@ import pytest
 from graspkit.cloud.normals import estimate_normals
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_filters import arc_frame  # noqa: E402
+from bench_filters import arc_frame, peer_line  # noqa: E402
 
 N_POINTS = 30_000
 RADIUS = 0.01
@@ -155,12 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--before", type=Path, default=None, help="another checkout to compare (its graspkit/)")
     args = ap.parse_args(argv)
     for row in interleaved(args.rounds, args.before):
-        line = (f"{row['mode']:24s} graspkit {row['graspkit_median_ms']:7.1f} ms (best {row['graspkit_best_ms']:6.1f})"
-                f"  Open3D {row['open3d_median_ms']:7.1f} ms (best {row['open3d_best_ms']:6.1f})"
-                f"  per-run ratio {row['graspkit_ratio']:.2f}")
-        if "before_ratio" in row:
-            line += f"  | before {row['before_median_ms']:7.1f} ms, ratio {row['before_ratio']:.2f}"
-        print(line)
+        print(peer_line(f"{row['mode']:24s}", row))
     return 0
 
 
