@@ -15,14 +15,20 @@ from typing import Any, Callable, Protocol, Sequence
 import numpy as np
 
 from ..cloud.types import PointsLike, as_cloud
-from ..errors import GraspkitError
+from ..errors import GraspkitError, InvalidParameterError
 from ..grasp import Grasps
 from ..grippers import get_gripper
 from .._validate import as_rng
 from ..planners import plan_grasps
 from .table import DEFAULT_STRATEGIES, Strategy, StrategyTable
 
-__all__ = ["Picker", "PickPlan", "TraceEntry", "Selector", "ARM_FOR_GRIPPER", "picker_unnamed"]
+__all__ = ["Picker", "PickPlan", "TraceEntry", "Selector", "ARM_FOR_GRIPPER", "SCENE_EXTENT", "looks_like_scene",
+           "picker_unnamed"]
+
+#: An unnamed input whose footprint (seen along ``up``, 1st to 99th percentile of the points) has a
+#: diagonal longer than this (m) is a whole frame, not one item's segment: the Picker plans it in
+#: clutter mode.  The widest ARC'17 item, the folded table cloth, spans 0.44 m; the tote 0.71 m.
+SCENE_EXTENT = 0.5
 
 #: The thesis's arms: the Pincher on the left, the vacuum on the right (section 3.2).
 ARM_FOR_GRIPPER = {"pincher": "left", "vacuum": "right"}
@@ -110,6 +116,9 @@ class Picker:
         Direction against gravity in the cloud frame.
     rng : None, int or Generator
         Seed for the planners.
+    scene_extent : float or None
+        An unnamed input wider than this (m, :func:`looks_like_scene`) is planned as a whole frame
+        (clutter mode with the vacuum and the Pincher); None always plans it as one item's segment.
     """
 
     def __init__(
@@ -120,7 +129,12 @@ class Picker:
         reachability: Reachability | None = None,
         up: Sequence[float] = (0.0, 0.0, 1.0),
         rng: None | int | np.random.Generator = None,
+        scene_extent: float | None = SCENE_EXTENT,
     ) -> None:
+        if scene_extent is not None and (isinstance(scene_extent, bool) or not isinstance(scene_extent, (int, float))
+                                         or not np.isfinite(scene_extent) or scene_extent <= 0):
+            raise InvalidParameterError(f"scene_extent must be None or a length > 0 (m), got {scene_extent!r}")
+        self.scene_extent = None if scene_extent is None else float(scene_extent)
         self.table = table if table is not None else StrategyTable.default()
         self.selector = selector
         self.reachability = reachability
@@ -187,6 +201,8 @@ class Picker:
             robust["imprecision"] = imprecision
         if item is not None and _deformable(item):
             robust["soft"] = True
+        if item is None and self.scene_extent is not None and looks_like_scene(cloud.points, self.up, self.scene_extent):
+            return self._plan_scene(cloud, robust)
         strategies = self.strategies_for(cloud, item)
         trace: list[TraceEntry] = []
         if not strategies:
@@ -219,6 +235,40 @@ class Picker:
         last = "; ".join(f"{t.strategy.label}: {t.reason}" for t in trace)
         return PickPlan(Grasps.empty(f"every strategy failed ({last})"), None, trace, [], soft_score)
 
+    def _plan_scene(self, cloud: Any, robust: dict[str, Any]) -> PickPlan:
+        """A whole frame: clutter mode once with both grippers, then one strategy per gripper, in the
+        order of each gripper's best grasp (the other stays the fallback)."""
+        t0 = time.perf_counter()
+        both = plan_grasps(cloud, method="clutter", gripper=SCENE_GRIPPERS, rng=self.rng, up=self.up,
+                           **{k: v for k, v in robust.items() if k != "soft"})
+        dt = time.perf_counter() - t0
+        if not len(both):
+            first = Strategy("clutter", SCENE_GRIPPERS[0], 1, {"grippers": (SCENE_GRIPPERS[0],)})
+            return PickPlan(both, None, [TraceEntry(first, 0, 0, both.reason, dt)])
+        tags = np.array([str(t) for t in both.meta.get("gripper", np.full(len(both), both.gripper))])
+        order = list(dict.fromkeys(tags.tolist()))  # grippers by their best grasp
+        order += [g for g in SCENE_GRIPPERS if g not in order]
+        strategies = [Strategy("clutter", g, 1, {"grippers": (g,)}) for g in order]
+        trace: list[TraceEntry] = []
+        for k, strategy in enumerate(strategies):
+            t0 = time.perf_counter()
+            grasps = both.filter(tags == strategy.gripper)
+            grasps.gripper = strategy.gripper
+            reason = None if len(grasps) else f"no {strategy.gripper} grasp in the frame"
+            kept = grasps
+            if len(grasps) and self.reachability is not None:
+                kept, rejected = self.reachability(grasps, strategy)
+                if not len(kept):
+                    reasons = rejected.meta.get("reject_reason")
+                    common = _most_common(reasons) if reasons is not None and len(reasons) else "unknown"
+                    reason = f"grasp not reachable ({common})"
+            trace.append(TraceEntry(strategy, len(grasps), len(kept), reason, (dt if k == 0 else 0.0)
+                                    + time.perf_counter() - t0))
+            if len(kept):
+                return PickPlan(kept, strategy, trace, list(strategies[k + 1:]), None)
+        last = "; ".join(f"{t.strategy.label}: {t.reason}" for t in trace)
+        return PickPlan(Grasps.empty(f"every strategy failed ({last})"), None, trace, [], None)
+
     def _run(self, cloud: Any, strategy: Strategy, robust: dict[str, Any]) -> Grasps:
         return plan_grasps(cloud, method=strategy.planner, gripper=strategy.gripper, rng=self.rng, up=self.up,
                            **robust, **dict(strategy.params))
@@ -249,6 +299,31 @@ class Picker:
         first = max(sorted(value), key=lambda k: value[k])  # ties keep the thesis's order
         order = [first] + [k for k in range(len(strategies)) if k != first]
         return [strategies[k] for k in order], {order.index(k): v for k, v in done.items()}, soft
+
+
+#: The grippers of a whole frame's clutter-mode plan (the thesis's pair).
+SCENE_GRIPPERS = ("vacuum", "pincher")
+
+
+def looks_like_scene(points: Any, up: Any = (0.0, 0.0, 1.0), extent: float = SCENE_EXTENT) -> bool:
+    """True when the points' footprint seen along ``up`` is wider than any one item.
+
+    The diagonal of the box between the 1st and the 99th percentile of the points on two axes
+    perpendicular to ``up`` (a few stray or leaked points do not count) is compared with
+    ``extent`` (m).
+    """
+    from ..transforms import orthonormal_axis
+
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    if len(pts) < 10:
+        return False
+    u = np.asarray(up, dtype=np.float64)
+    u = u / np.linalg.norm(u)
+    e1 = orthonormal_axis(u)
+    uv = np.column_stack([pts @ e1, pts @ np.cross(u, e1)])
+    lo, hi = np.percentile(uv, [1.0, 99.0], axis=0)
+    return bool(np.hypot(*(hi - lo)) > extent)
 
 
 def _deformable(item: str) -> bool:

@@ -145,3 +145,39 @@ def test_picker_passes_obstacles_and_imprecision_to_the_planners(planned):
     assert all(c[2]["obstacles"] is wall and c[2]["imprecision"] == (0.02, 3.0) for c in calls)
     with pytest.raises(Exception, match="imprecision"):
         Picker(rng=0).plan(CLOUD, imprecision=(-1.0, 2.0))
+
+
+def test_an_unnamed_whole_tote_frame_is_planned_in_clutter_mode_with_one_gripper_per_strategy():
+    from graspkit.scene import make_scene, render
+    from graspkit.strategy.picker import Picker, looks_like_scene
+
+    scene = make_scene(["expo_eraser", "windex", "duct_tape"], rng=4)
+    frame = render(scene, rng=5)
+    pts = frame.cloud.points[np.isfinite(frame.cloud.points).all(axis=1)]
+    assert looks_like_scene(pts)
+    plan = Picker(rng=0).plan(pts)
+    assert plan.ok and plan.strategy.planner == "clutter"
+    tags = np.asarray(plan.grasps.meta["gripper"]).astype(str)
+    assert (tags == plan.strategy.gripper).all() and plan.grasps.gripper == plan.strategy.gripper
+    assert [s.gripper for s in plan.fallback] == [g for g in ("vacuum", "pincher") if g != plan.strategy.gripper]
+    # the best grasp is on an item, not on the tote floor or a wall
+    labels = frame.cloud.fields["label"].reshape(-1)[np.isfinite(frame.cloud.points).all(axis=1)]
+    items = pts[labels > 0]
+    assert np.min(np.linalg.norm(items - plan.grasps.positions[0], axis=1)) < 0.02
+    # the same frame with the whole-frame check off is one segment to CNA
+    assert Picker(rng=0, scene_extent=None).plan(pts).strategy.planner == "cna"
+
+
+def test_looks_like_scene_takes_the_widest_item_as_one_segment():
+    from graspkit.errors import InvalidParameterError
+    from graspkit.strategy.picker import Picker, looks_like_scene
+
+    gen = np.random.default_rng(0)
+    cloth = np.column_stack([gen.uniform(0, 0.398, 4000), gen.uniform(0, 0.187, 4000), np.full(4000, 0.02)])
+    assert not looks_like_scene(cloth)  # the table cloth, 0.44 m across its diagonal
+    stray = np.vstack([cloth, [[2.0, 2.0, 0.0]] * 5])  # a few leaked points far away do not count
+    assert not looks_like_scene(stray)
+    assert looks_like_scene(cloth * [1.5, 1.5, 1.0])
+    assert looks_like_scene(cloth[:, [0, 2, 1]] * [1.5, 1.0, 1.5], up=(0.0, 1.0, 0.0))
+    with pytest.raises(InvalidParameterError, match="scene_extent"):
+        Picker(scene_extent=-1.0)
