@@ -204,22 +204,31 @@ class Picker:
         if item is None and self.scene_extent is not None and looks_like_scene(cloud.points, self.up, self.scene_extent):
             return self._plan_scene(cloud, robust)
         strategies = self.strategies_for(cloud, item)
-        trace: list[TraceEntry] = []
         if not strategies:
             why = self.table.no_grasp_reason(item) if item else None
             reason = f"no strategy for item {item!r}" + (f" ({why})" if why else "")
-            return PickPlan(Grasps.empty(reason), None, trace)
+            return PickPlan(Grasps.empty(reason), None, [])
         done: dict[int, tuple[Grasps, float]] = {}
         soft_score = None
         if item is None and self.selector is None:
             strategies, done, soft_score = self._compare(cloud, strategies, robust)
-        for k, strategy in enumerate(strategies):
+
+        def planned(k: int, strategy: Strategy) -> tuple[Grasps, float]:
             if k in done:
-                grasps, dt = done[k]
-            else:
-                t0 = time.perf_counter()
-                grasps = self._run(cloud, strategy, robust)
-                dt = time.perf_counter() - t0
+                return done[k]
+            t0 = time.perf_counter()
+            grasps = self._run(cloud, strategy, robust)
+            return grasps, time.perf_counter() - t0
+
+        return self._first_reachable(strategies, planned, soft_score)
+
+    def _first_reachable(self, strategies: list[Strategy], planned: Callable[[int, Strategy], tuple[Grasps, float]],
+                         soft_score: float | None) -> PickPlan:
+        """Try ``strategies`` in order (``planned(k, strategy) -> (grasps, seconds)``); the first with a
+        reachable grasp makes the plan, the rest are its fallback."""
+        trace: list[TraceEntry] = []
+        for k, strategy in enumerate(strategies):
+            grasps, dt = planned(k, strategy)
             t0 = time.perf_counter()
             reason = grasps.reason if not len(grasps) else None
             kept = grasps
@@ -249,25 +258,16 @@ class Picker:
         order = list(dict.fromkeys(tags.tolist()))  # grippers by their best grasp
         order += [g for g in SCENE_GRIPPERS if g not in order]
         strategies = [Strategy("clutter", g, 1, {"grippers": (g,)}) for g in order]
-        trace: list[TraceEntry] = []
-        for k, strategy in enumerate(strategies):
-            t0 = time.perf_counter()
-            grasps = both.filter(tags == strategy.gripper)
-            grasps.gripper = strategy.gripper
-            reason = None if len(grasps) else f"no {strategy.gripper} grasp in the frame"
-            kept = grasps
-            if len(grasps) and self.reachability is not None:
-                kept, rejected = self.reachability(grasps, strategy)
-                if not len(kept):
-                    reasons = rejected.meta.get("reject_reason")
-                    common = _most_common(reasons) if reasons is not None and len(reasons) else "unknown"
-                    reason = f"grasp not reachable ({common})"
-            trace.append(TraceEntry(strategy, len(grasps), len(kept), reason, (dt if k == 0 else 0.0)
-                                    + time.perf_counter() - t0))
-            if len(kept):
-                return PickPlan(kept, strategy, trace, list(strategies[k + 1:]), None)
-        last = "; ".join(f"{t.strategy.label}: {t.reason}" for t in trace)
-        return PickPlan(Grasps.empty(f"every strategy failed ({last})"), None, trace, [], None)
+
+        def planned(k: int, strategy: Strategy) -> tuple[Grasps, float]:
+            part = both.filter(tags == strategy.gripper)
+            part.gripper = strategy.gripper
+            if not len(part):
+                part = Grasps.empty(f"no {strategy.gripper} grasp in the frame", method="clutter",
+                                    gripper=strategy.gripper)
+            return part, dt if k == 0 else 0.0  # one clutter-mode call served every strategy
+
+        return self._first_reachable(strategies, planned, None)
 
     def _run(self, cloud: Any, strategy: Strategy, robust: dict[str, Any]) -> Grasps:
         return plan_grasps(cloud, method=strategy.planner, gripper=strategy.gripper, rng=self.rng, up=self.up,
