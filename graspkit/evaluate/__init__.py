@@ -31,7 +31,7 @@ _LAZY = {
     "Outcome": ".outcome", "OutcomeBatch": ".outcome", "OutcomeParams": ".params",
     "evaluate_poses": ".outcome", "grasp_outcome": ".outcome",
     "World": ".world", "make_world": ".world", "REASONS": ".reasons",
-    "ImprecisionParams": ".trials", "perturb_poses": ".trials", "isolated_trials": ".trials",
+    "ImprecisionParams": ".imprecision", "perturb_poses": ".imprecision", "isolated_trials": ".trials",
     "TrialResults": ".trials", "AttemptRecord": ".trials",
     "write_report": ".reports", "results_markdown": ".reports", "load_results": ".reports",
 }

@@ -36,7 +36,7 @@ def _obstacle_kw(args: argparse.Namespace) -> dict[str, bool]:
 
 def _cmd_calibration(args: argparse.Namespace) -> int:
     from .calibration import CALIBRATION_STRATEGIES, run_calibration, write_calibration
-    from .trials import ImprecisionParams
+    from .imprecision import ImprecisionParams
 
     strategies = CALIBRATION_STRATEGIES
     if args.planner or args.gripper:

@@ -355,7 +355,7 @@ def run_future(p: Any, progress: Callable[[str], None] | None = None) -> dict[st
         ``isolated`` and ``clutter`` (see :func:`future_isolated`, :func:`future_clutter`), the
         ``oracle`` for ``wide``, the settings, and ``stage_s`` (seconds per part).
     """
-    from ..evaluate.trials import ImprecisionParams
+    from ..evaluate.imprecision import ImprecisionParams
 
     from .runner import planner_available
 

@@ -102,7 +102,7 @@ def execute_pick(scene: Any, frame: Any, grasps: Grasps, *, rng: np.random.Gener
     """
     from ..evaluate import reasons as R
     from ..evaluate.outcome import OutcomeParams, evaluate_poses
-    from ..evaluate.trials import ImprecisionParams, perturb_poses
+    from ..evaluate.imprecision import ImprecisionParams, perturb_poses
     from ..evaluate.world import make_world
 
     imprecision = ImprecisionParams() if imprecision is None else imprecision

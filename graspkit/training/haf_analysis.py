@@ -49,7 +49,7 @@ def oracle_ceiling(items: Sequence[str], gripper: str | GripperSpec = "pincher",
         ``nominal`` (share of scenes with at least one good window), ``per_scene`` rates.
     """
     from .data import label_grasps, sample_scenes, scene_world
-    from ..evaluate.trials import ImprecisionParams, perturb_poses
+    from ..evaluate.imprecision import ImprecisionParams, perturb_poses
     from .._validate import as_rng
 
     g = as_rng(rng)

@@ -265,7 +265,7 @@ def outcome_labeller(scene: Any, k: int, rng: np.random.Generator, *, robust_tri
                      robust_min_rate: float = 0.34) -> EpisodeLabeller:
     """The outcome-model labeller of item ``k`` of ``scene`` (robot imprecision drawn from ``rng``)."""
     from .data import label_grasps, scene_world
-    from ..evaluate.trials import ImprecisionParams, perturb_poses
+    from ..evaluate.imprecision import ImprecisionParams, perturb_poses
 
     cache: dict[str, Any] = {}
 
