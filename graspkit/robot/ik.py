@@ -268,19 +268,31 @@ def solve_ik(
         order = itertools.chain(extra, seed_order(a, T, p, rng))
     else:
         order = seed_order(a, T, p, rng, extra)
+    res = descend_seeds(a, tgt, order, p, lo, hi)
+    if not res.success:
+        at_w1 = min(abs(res.q[W1_INDEX] - lo[W1_INDEX]), abs(res.q[W1_INDEX] - hi[W1_INDEX])) < 1e-3
+        res.reason = "w1_limit" if at_w1 else "no_convergence"
+    return res
+
+
+def descend_seeds(arm: Any, target: Any, seeds: Any, p: IKParams, lower: np.ndarray, upper: np.ndarray) -> IKResult:
+    """The damped least-squares descent from each seed in turn, until one meets the tolerances.
+
+    Returns the first solution, or the best failed attempt (smallest position + rotation error)
+    with ``reason="no_convergence"``; ``iterations`` counts every seed's iterations."""
     total = 0
     best = None
-    for k, q0 in enumerate(order):
-        q, pe, re, it = _dls(a, tgt, q0, p, lo, hi)
+    for k, q0 in enumerate(seeds):
+        q, pe, re, it = _dls(arm, target, q0, p, lower, upper)
         total += it
         if best is None or pe + re < best[1] + best[2]:
             best = (q, pe, re, k)
         if pe < p.pos_tol and re < p.rot_tol:
             return IKResult(q, True, float(np.hypot(pe, re)), "ok", pe, re, total, k)
+    if best is None:
+        raise InvalidParameterError("no IK seed to start from")
     q, pe, re, k = best
-    at_w1 = min(abs(q[W1_INDEX] - lo[W1_INDEX]), abs(q[W1_INDEX] - hi[W1_INDEX])) < 1e-3
-    reason = "w1_limit" if at_w1 else "no_convergence"
-    return IKResult(q, False, float(np.hypot(pe, re)), reason, pe, re, total, k)
+    return IKResult(q, False, float(np.hypot(pe, re)), "no_convergence", pe, re, total, k)
 
 
 def solve_grasp_ik(

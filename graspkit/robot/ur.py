@@ -362,22 +362,12 @@ def solve_ur_ik(target: np.ndarray, robot: str | URArm = "ur5", *, mount: URMoun
 
     from .._validate import as_rng
     from ..transforms import check_pose
-    from .ik import IKParams, IKResult, _dls
+    from .ik import IKParams, descend_seeds
 
     a = robot if isinstance(robot, URArm) else load_ur(robot, mount)
     p = params or IKParams()
     T = check_pose(target, name="target")
     if T.shape != (4, 4):
         raise InvalidParameterError(f"target must be one (4, 4) pose, got shape {T.shape}")
-    tgt = pin.SE3(T)
-    best = None
-    total = 0
-    for k, q0 in enumerate(ur_seeds(a, T, p.n_library_seeds, p.n_random_seeds, as_rng(rng), seeds or ())):
-        q, pe, re, it = _dls(a, tgt, q0, p, a.lower, a.upper)
-        total += it
-        if best is None or pe + re < best[1] + best[2]:
-            best = (q, pe, re, k)
-        if pe < p.pos_tol and re < p.rot_tol:
-            return IKResult(q, True, float(np.hypot(pe, re)), "ok", pe, re, total, k)
-    q, pe, re, k = best
-    return IKResult(q, False, float(np.hypot(pe, re)), "no_convergence", pe, re, total, k)
+    return descend_seeds(a, pin.SE3(T), ur_seeds(a, T, p.n_library_seeds, p.n_random_seeds, as_rng(rng), seeds or ()),
+                         p, a.lower, a.upper)
