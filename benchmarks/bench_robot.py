@@ -24,14 +24,14 @@ from graspkit.transforms import pose_from_rt, rot_x, rot_z
 WC = load_workcell()
 
 
-def tote_grasps(n: int, seed: int) -> Grasps:
-    """``n`` top-down grasps in the tote frame, 5 cm above the floor, random roll."""
+def tote_grasps(n: int, seed: int, gripper: str = "pincher", workcell=None) -> Grasps:
+    """``n`` top-down grasps in the tote frame of ``workcell`` (default Baxter's), 5 cm above the floor, random roll."""
     rng = np.random.default_rng(seed)
-    sx, sy, _ = WC.tote_inner_size
+    sx, sy, _ = (workcell or WC).tote_inner_size
     xy = (rng.random((n, 2)) - 0.5) * [sx - 0.1, sy - 0.1]
     yaw = rng.uniform(0, 2 * np.pi, n)
     poses = pose_from_rt(rot_z(yaw) @ rot_x(np.pi), np.c_[xy, np.full(n, 0.05)])
-    return Grasps(poses, np.linspace(1, 0, n), gripper="pincher", method="bench")
+    return Grasps(poses, np.linspace(1, 0, n), gripper=gripper, method="bench")
 
 
 @pytest.fixture(scope="module")

@@ -12,25 +12,25 @@ Run with ``pytest benchmarks/bench_ur.py``.  Goals (Baxter's): at most 2 ms per 
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import numpy as np
 
 from graspkit.grasp import Grasps
 from graspkit.robot import filter_reachable
 from graspkit.robot.arms import robot_workcell
 from graspkit.robot.ur import load_ur, solve_ur_ik
-from graspkit.transforms import pose_from_rt, rot_x, rot_z
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_robot import tote_grasps as _baxter_tote_grasps  # noqa: E402
 
 WC = robot_workcell("ur5")
 
 
 def tote_grasps(n: int, seed: int) -> Grasps:
-    """``n`` top-down grasps in the tote frame, 5 cm above the floor, random roll."""
-    rng = np.random.default_rng(seed)
-    sx, sy, _ = WC.tote_inner_size
-    xy = (rng.random((n, 2)) - 0.5) * [sx - 0.1, sy - 0.1]
-    yaw = rng.uniform(0, 2 * np.pi, n)
-    poses = pose_from_rt(rot_z(yaw) @ rot_x(np.pi), np.c_[xy, np.full(n, 0.05)])
-    return Grasps(poses, np.linspace(1, 0, n), gripper="wide", method="bench")
+    """The grasps of ``bench_robot.py`` in the UR5's cell, for the wide gripper."""
+    return _baxter_tote_grasps(n, seed, gripper="wide", workcell=WC)
 
 
 def test_ur_ik_per_grasp(benchmark) -> None:

@@ -45,6 +45,27 @@ def save_figure(fig: Any, path: str | Path) -> Path:
     return path
 
 
+def draw_reach_cells(ax: Any, r: StudyResult, cond: str) -> Any:
+    """One reach map panel: per tote cell the fraction of rolls reachable under ``cond``, the tote's
+    outline and its middle line; the robot stands below (base x up, base y to the left).  Returns
+    the image, for a colour bar."""
+    sx, sy, _ = r.tote_inner_size
+    xs = np.unique(np.round(r.local[:, 0], 6))
+    ys = np.unique(np.round(r.local[:, 1], 6))
+    grid = np.full((len(xs), len(ys)), np.nan)
+    grid[np.searchsorted(xs, np.round(r.local[:, 0], 6)), np.searchsorted(ys, np.round(r.local[:, 1], 6))] = \
+        r.reachable[cond].mean(axis=1)
+    dx = xs[1] - xs[0] if len(xs) > 1 else 0.05
+    dy = ys[1] - ys[0] if len(ys) > 1 else 0.05
+    im = ax.imshow(grid, origin="lower", cmap="RdYlGn", vmin=0, vmax=1, aspect="equal",
+                   extent=(ys[0] - dy / 2, ys[-1] + dy / 2, xs[0] - dx / 2, xs[-1] + dx / 2))
+    ax.plot([-sy / 2, sy / 2, sy / 2, -sy / 2, -sy / 2], [-sx / 2, -sx / 2, sx / 2, sx / 2, -sx / 2], "k-", lw=1.5)
+    ax.axhline(0.0, color="k", lw=0.6, ls=":")
+    ax.set_xlim(sy / 2 + 0.02, -sy / 2 - 0.02)
+    ax.set_ylim(-sx / 2 - 0.02, sx / 2 + 0.02)
+    return im
+
+
 def plot_reach_map(results: Sequence[StudyResult], path: str | Path) -> Path:
     """Figure 5.1 in spirit: per tote cell, the fraction of rolls Baxter can reach.
 
@@ -57,23 +78,8 @@ def plot_reach_map(results: Sequence[StudyResult], path: str | Path) -> Path:
     im = None
     for r, row in zip(results, axes):
         sx, sy, _ = r.tote_inner_size
-        xs = np.unique(np.round(r.local[:, 0], 6))
-        ys = np.unique(np.round(r.local[:, 1], 6))
-        ix = np.searchsorted(xs, np.round(r.local[:, 0], 6))
-        iy = np.searchsorted(ys, np.round(r.local[:, 1], 6))
         for ax, cond in zip(row, conds):
-            frac = r.reachable[cond].mean(axis=1)
-            grid = np.full((len(xs), len(ys)), np.nan)
-            grid[ix, iy] = frac
-            dx = xs[1] - xs[0] if len(xs) > 1 else 0.05
-            dy = ys[1] - ys[0] if len(ys) > 1 else 0.05
-            # base x (away from the robot) up, base y (robot's left) to the left
-            im = ax.imshow(grid, origin="lower", cmap="RdYlGn", vmin=0, vmax=1, aspect="equal",
-                           extent=(ys[0] - dy / 2, ys[-1] + dy / 2, xs[0] - dx / 2, xs[-1] + dx / 2))
-            ax.plot([-sy / 2, sy / 2, sy / 2, -sy / 2, -sy / 2], [-sx / 2, -sx / 2, sx / 2, sx / 2, -sx / 2], "k-", lw=1.5)
-            ax.axhline(0.0, color="k", lw=0.6, ls=":")
-            ax.set_xlim(sy / 2 + 0.02, -sy / 2 - 0.02)
-            ax.set_ylim(-sx / 2 - 0.02, sx / 2 + 0.02)
+            im = draw_reach_cells(ax, r, cond)
             ax.set_title(f"{_TITLES.get(cond, cond)}\n{100 * r.fraction(cond):.0f} % reachable", fontsize=8)
             ax.set_xticks(np.round(np.linspace(-0.15, 0.15, 3) if sy < 0.5 else np.linspace(-0.2, 0.2, 3), 2))
             ax.set_yticks(np.round(np.arange(-0.3, 0.31, 0.1), 1) if sx >= 0.5 else np.round(np.linspace(-sx / 2, sx / 2, 5), 2))

@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .plot import _plt, save_figure
+from .plot import _plt, draw_reach_cells, save_figure
 from .study import StudyResult
 
 __all__ = ["COMPARE_CONDITION", "compare_panels", "plot_compare_map", "plot_compare_by_roll", "plot_ur_cell"]
@@ -44,21 +44,7 @@ def plot_compare_map(results: Sequence[StudyResult], path: str | Path) -> Path:
                              constrained_layout=True)
     im = None
     for ax, (r, cond, label) in zip(axes[0], panels):
-        sx, sy, _ = r.tote_inner_size
-        xs = np.unique(np.round(r.local[:, 0], 6))
-        ys = np.unique(np.round(r.local[:, 1], 6))
-        ix = np.searchsorted(xs, np.round(r.local[:, 0], 6))
-        iy = np.searchsorted(ys, np.round(r.local[:, 1], 6))
-        grid = np.full((len(xs), len(ys)), np.nan)
-        grid[ix, iy] = r.reachable[cond].mean(axis=1)
-        dx = xs[1] - xs[0] if len(xs) > 1 else 0.05
-        dy = ys[1] - ys[0] if len(ys) > 1 else 0.05
-        im = ax.imshow(grid, origin="lower", cmap="RdYlGn", vmin=0, vmax=1, aspect="equal",
-                       extent=(ys[0] - dy / 2, ys[-1] + dy / 2, xs[0] - dx / 2, xs[-1] + dx / 2))
-        ax.plot([-sy / 2, sy / 2, sy / 2, -sy / 2, -sy / 2], [-sx / 2, -sx / 2, sx / 2, sx / 2, -sx / 2], "k-", lw=1.5)
-        ax.axhline(0.0, color="k", lw=0.6, ls=":")
-        ax.set_xlim(sy / 2 + 0.02, -sy / 2 - 0.02)
-        ax.set_ylim(-sx / 2 - 0.02, sx / 2 + 0.02)
+        im = draw_reach_cells(ax, r, cond)
         ax.set_xticks([-0.15, 0.0, 0.15])
         ax.set_yticks([-0.25, 0.0, 0.25])
         ax.set_xlabel("tote y (m, robot's left to the left)", fontsize=8)
