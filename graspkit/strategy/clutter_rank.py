@@ -24,8 +24,6 @@ Clouds" (candidates over a whole scene, checked against the whole cloud).
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from ..collision import REASON_NAMES, ObstacleIndex, SweepParams, Walls, swept_collisions
