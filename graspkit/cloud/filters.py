@@ -28,7 +28,7 @@ except ImportError:  # pragma: no cover - pykdtree is a runtime dependency; the 
 
 from .._validate import check_int, check_positive
 from ._split import n_workers, run_parallel
-from ..errors import InvalidCloudError, InvalidParameterError
+from ..errors import InvalidParameterError
 from .types import MM_WARN_THRESHOLD_M, Cloud, PointsLike, _check_array, _raw_array, as_points
 
 __all__ = [

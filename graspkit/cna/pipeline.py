@@ -40,7 +40,7 @@ from .candidates import (comfortable_frames, default_roll_reference, near_centro
                          shape_centroid, thin_candidates)
 from .gripper_checks import evaluate_tier, tool_geometry
 from .params import CNAParams
-from ..robust.options import POOL_SIZE, RobustOptions, finish_pool, robust_options
+from ..robust.options import POOL_SIZE, finish_pool, robust_options
 from .soft import soft_depths
 from .shape import ShapeFit, downsample, extract_shape, model_normals, refit_cylinder, remove_support
 
