@@ -248,8 +248,7 @@ class Picker:
         """A whole frame: clutter mode once with both grippers, then one strategy per gripper, in the
         order of each gripper's best grasp (the other stays the fallback)."""
         t0 = time.perf_counter()
-        both = plan_grasps(cloud, method="clutter", gripper=SCENE_GRIPPERS, rng=self.rng, up=self.up,
-                           **{k: v for k, v in robust.items() if k != "soft"})
+        both = plan_grasps(cloud, method="clutter", gripper=SCENE_GRIPPERS, rng=self.rng, up=self.up, **robust)
         dt = time.perf_counter() - t0
         if not len(both):
             first = Strategy("clutter", SCENE_GRIPPERS[0], 1, {"grippers": (SCENE_GRIPPERS[0],)})
