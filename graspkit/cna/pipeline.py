@@ -41,6 +41,7 @@ from .candidates import (comfortable_frames, default_roll_reference, near_centro
 from .gripper_checks import evaluate_tier, tool_geometry
 from .params import CNAParams
 from ..robust.options import POOL_SIZE, finish_pool, robust_options
+from ..robust.params import support_level as robust_support
 from .soft import soft_depths
 from .shape import ShapeFit, downsample, extract_shape, model_normals, refit_cylinder, remove_support
 
@@ -177,7 +178,7 @@ def run_cna(
                       spec, p, pts, None, None, timing, len(raw))
 
     # the floor, or the segment's lowest part: the Pincher's push-down stops above it
-    support_level = float(np.percentile(pts @ up, 1.0))
+    support_level = robust_support(pts, up, None, opts.obstacles)
     if p.shape_fit.remove_floor:
         floor = None if p.stow.tote is None else float(np.asarray(p.stow.tote.origin) @ up)
         keep = remove_support(pts, up, threshold=p.shape_fit.threshold, floor_height=floor)

@@ -113,7 +113,8 @@ def p_success(
         the chance that the surface leaks (:meth:`RobustParams.porous_chance`); None (unknown)
         takes the catalog's ``params.soft_share``.
     floor_height : float, optional
-        Support height along ``up`` (soft items and the mass estimate).
+        Support height along ``up`` (soft items and the mass estimate); default
+        :func:`support_level` of the segment and the ``obstacles`` around it.
     params : RobustParams, optional
     sweep : SweepParams, optional
         The swept-volume constants (stand-off, margin).
@@ -139,8 +140,9 @@ def p_success(
         return {"p_success": np.zeros(0)}
     with blas_limit(1):
         seg = voxel_downsample(pts, p.voxel) if len(pts) > 1 else pts
+        floor = support_level(pts, u, floor_height, obstacles)
         if g.is_suction:
-            m, com = estimate_mass(pts, up=u, floor_height=floor_height, params=p)
+            m, com = estimate_mass(pts, up=u, floor_height=floor, params=p)
             out = suction_success(P, ObstacleIndex(seg, 0.01), g, u, float(mass) if mass else m, com, dp, dR, p,
                                   spread=0.0 if mass else p.density_log_sd, soft=None if soft is None else share)
         else:
@@ -152,7 +154,7 @@ def p_success(
                 out = parallel_success(P, half_w, ObstacleIndex(seg, sw.cell), obs, g, dp, dR, p, sw, walls)
             if share > 0.0:  # the pinch model, weighted by the chance that the item is soft
                 pinch = soft_pinch_success(P, seg, g, dp=dp, dR=dR, up=u, widths=2 * half_w,
-                                           floor_height=support_level(pts, u, floor_height), params=p)
+                                           floor_height=floor, params=p)
                 out["success"] = share * pinch + (1.0 - share) * out["success"] if out else pinch
     res = {"p_success": np.clip(out["success"].mean(axis=1), 0.0, 1.0)}
     for k, v in out.items():

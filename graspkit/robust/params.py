@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
+from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from ..cloud.types import PointsLike, as_points
 from .._validate import as_rng, check_up
@@ -211,9 +211,65 @@ class TopMap:
         return np.stack([pts @ self.e1, pts @ self.e2], axis=-1)
 
 
-def support_level(pts: np.ndarray, up: np.ndarray, floor_height: float | None) -> float:
-    """Height (along ``up``) of the support under the segment: given, or its lowest points."""
-    return float(np.percentile(pts @ up, 1.0)) if floor_height is None else float(floor_height)
+#: Ring around the item's footprint where the rest of the frame shows the support (m).
+SUPPORT_RING = 0.03
+#: Obstacle points up to this far above the segment's lowest points count as its support (m).
+SUPPORT_TOLERANCE = 0.005
+
+
+def support_level(pts: np.ndarray, up: np.ndarray, floor_height: float | None, obstacles: Any = None) -> float:
+    """Height (along ``up``) of the support under the segment.
+
+    ``floor_height`` when given.  Otherwise the segment's lowest points (1st percentile), lowered to
+    what the rest of the frame shows around the item: the median height of the ``obstacles`` within
+    :data:`SUPPORT_RING` of the item's footprint (seen along ``up``) and no higher than
+    :data:`SUPPORT_TOLERANCE` above the segment's lowest points.  A clean segment of a flat item holds
+    its top only, and its lowest point is that top, not the floor it lies on; the tote floor or the
+    item below, around it, is.  With fewer than 10 such points the segment's own level stands.
+
+    Parameters
+    ----------
+    pts : (N, 3) float
+        The item's segment.
+    up : (3,) float
+        Unit vector.
+    floor_height : float or None
+    obstacles : (M, 3) float or ObstacleIndex, optional
+        The rest of the frame.
+    """
+    if floor_height is not None:
+        return float(floor_height)
+    low = float(np.percentile(pts @ up, 1.0))
+    if obstacles is None:
+        return low
+    cell = 0.005
+    e1 = orthonormal_axis(up)
+    e2 = np.cross(up, e1)
+    basis = np.stack([e1, e2, up], axis=1)
+    seg = pts @ basis
+    lo, hi = seg[:, :2].min(axis=0) - SUPPORT_RING, seg[:, :2].max(axis=0) + SUPPORT_RING
+    top = low + SUPPORT_TOLERANCE
+    centres = getattr(obstacles, "centres", None)
+    if centres is not None:  # an ObstacleIndex: its cells first, then the points of the cells that may count
+        if not len(centres):
+            return low
+        c = centres @ basis
+        r = obstacles.half_diagonal
+        near = ((c[:, :2] >= lo - r) & (c[:, :2] <= hi + r)).all(axis=1) & (c[:, 2] <= top + r)
+        idx = np.flatnonzero(near)
+        _, rows = obstacles.expand(np.zeros(len(idx), dtype=np.intp), idx)
+        obs = obstacles.points[rows] @ basis
+    else:
+        obs = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3) @ basis
+    obs = obs[((obs[:, :2] >= lo) & (obs[:, :2] <= hi)).all(axis=1) & (obs[:, 2] <= top)]
+    if len(obs) < 10:
+        return low
+    foot = np.unique(np.floor(seg[:, :2] / cell), axis=0) * cell + cell / 2
+    d, _ = cKDTree(foot).query(obs[:, :2], distance_upper_bound=SUPPORT_RING + cell)
+    under = obs[np.isfinite(d), 2]
+    if len(under) < 10:
+        return low
+    return min(low, float(np.median(under)))
 
 
 def estimate_mass(points: PointsLike, *, up: Any = (0.0, 0.0, 1.0), floor_height: float | None = None,
