@@ -26,6 +26,11 @@ stay ``margin`` inside every one of them.  They are tested on points sampled on 
 edges (corners and every ``wall_step`` along the edges; cylinders as their circumscribed
 octagons), which is exact for unbounded planes and within ``wall_step`` at a rim.
 
+**Unseen space** (:class:`UnseenSpace`) is what a camera above the scene did not see: the space below
+each observed surface, the holes a depth camera leaves on steep walls, and everything beyond the
+observed frame (a tote's upper walls, out of view).  It is a height map along ``up``, and the swept
+tool must stay above it.
+
 Speed: the obstacle points are binned once into cubic cells (:class:`ObstacleIndex`).  Cell
 centres are tested first against the tool grown by the cell's half diagonal (a conservative
 prefilter); only the points of the cells that may touch the tool are tested exactly.  Poses go in
@@ -50,13 +55,13 @@ from .errors import InvalidParameterError
 from .grippers import GripperSpec
 from .transforms import check_pose
 
-__all__ = ["SweepParams", "ObstacleIndex", "Walls", "SweepResult", "swept_collisions", "candidate_pairs",
-           "tool_part_codes", "local_pairs", "frame_coordinates", "half_openings", "FREE", "FINGERS", "CUP",
-           "BODY", "WALL", "REASON_NAMES"]
+__all__ = ["SweepParams", "ObstacleIndex", "Walls", "UnseenSpace", "SweepResult", "swept_collisions",
+           "candidate_pairs", "tool_part_codes", "local_pairs", "frame_coordinates", "half_openings", "FREE",
+           "FINGERS", "CUP", "BODY", "WALL", "UNSEEN", "REASON_NAMES"]
 
 #: Reason codes of :class:`SweepResult` (the first part hit, in this order of precedence).
-FREE, FINGERS, CUP, BODY, WALL = 0, 1, 2, 3, 4
-REASON_NAMES = {FINGERS: "fingers", CUP: "cup", BODY: "body", WALL: "wall"}
+FREE, FINGERS, CUP, BODY, WALL, UNSEEN = 0, 1, 2, 3, 4, 5
+REASON_NAMES = {FINGERS: "fingers", CUP: "cup", BODY: "body", WALL: "wall", UNSEEN: "unseen"}
 
 _BLOCK_PAIRS = 1_000_000  # (pose, point) pairs per vectorised block
 
@@ -82,6 +87,9 @@ class SweepParams:
         Edge of the prefilter cells of :class:`ObstacleIndex` (2 cm).
     wall_step : float
         Spacing of the wall-test samples along the tool's edges (1 cm).
+    unseen : bool
+        Where the planners get ``obstacles`` (the rest of the frame), also keep the swept tool out of
+        the space the camera did not see (:class:`UnseenSpace`); True by default.
     """
 
     approach_distance: float = 0.10
@@ -90,6 +98,7 @@ class SweepParams:
     tip_tolerance: float = 0.0
     cell: float = 0.02
     wall_step: float = 0.01
+    unseen: bool = True
 
     def __post_init__(self) -> None:
         for name, hi in (("approach_distance", 1.0), ("margin", 0.1), ("contact_tolerance", 0.1),
@@ -213,6 +222,133 @@ class Walls:
         return cls(np.array(rows), ez.copy(), np.array(tops))
 
 
+#: Least :attr:`UnseenSpace.coverage` of obstacles that are a whole frame.
+FRAME_COVERAGE = 0.5
+#: How far around the item's footprint the frame must be known (m).
+FRAME_REACH = 0.10
+#: A frame whose edge stands this much above the item's support is walled in (m).
+WALLED_RISE = 0.05
+
+
+class UnseenSpace:
+    """The space a camera above the scene did not see, as a height map along ``up``.
+
+    Each column (a ``cell`` square seen along ``up``) is blocked up to the highest point observed in
+    it: a camera that sees a surface does not see what lies below it, and a tool passing under an
+    observed surface must have come through it.  The item's own columns are blocked up to its
+    support only (the item is tested point by point).  A column the frame left empty takes the
+    highest of its neighbours within ``fill`` cells (a depth camera's holes on steep walls and at
+    edges); a column still empty is unknown and blocked up to the highest obstacle point.
+    The columns beyond the frame are blocked as ``beyond`` says.  The map is then dilated by
+    ``dilate`` cells, which gives the tool that much margin for the arm's error across the columns.
+
+    The model holds for a whole frame, which :attr:`coverage` tells: the share of the columns around
+    the item (its footprint grown by :data:`FRAME_REACH` on every side; without an item, the frame's
+    bounding rectangle) that hold a point once the holes are filled.  A few obstacle points that are
+    not a frame (a neighbour, a wall) leave most of them empty, and
+    :func:`graspkit.robust.rank_robust` then tests the points alone (below :data:`FRAME_COVERAGE`).
+
+    Parameters
+    ----------
+    obstacles : (P, 3) float or ObstacleIndex
+        The rest of the frame.
+    up : (3,) float
+        Unit vector.
+    item : (N, 3) float, optional
+        The item's segment.
+    support : float, optional
+        Height of the item's support along ``up`` (default the segment's lowest points).
+    cell : float
+        Column side (m).
+    fill, dilate : int
+        Hole filling and dilation radii (cells).
+    beyond : float, optional
+        Blocked height of the columns beyond the frame.  Default: a frame walled in (along its
+        border, the median of the highest known height among the outermost three columns, more than
+        :data:`WALLED_RISE` above the item's support: a tote) has walls that go on out of view, so
+        everything beyond it is blocked (``inf``); any other frame (a table) goes on as its edge
+        does, blocked up to the edge's highest point.
+    """
+
+    __slots__ = ("up", "e1", "e2", "cell", "lo", "shape", "height", "unknown", "beyond", "coverage")
+
+    #: Share of known columns around the item (see above).
+    coverage: float
+
+    def __init__(self, obstacles: Any, up: Any, *, item: Any = None, support: float | None = None,
+                 cell: float = 0.01, fill: int = 2, dilate: int = 1, beyond: float | None = None) -> None:
+        from scipy.ndimage import maximum_filter
+
+        from .transforms import orthonormal_axis
+
+        pts = np.asarray(getattr(obstacles, "points", obstacles), dtype=np.float64).reshape(-1, 3)
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        u = np.asarray(up, dtype=np.float64)
+        self.up, self.cell = u / np.linalg.norm(u), float(cell)
+        self.e1 = orthonormal_axis(self.up)
+        self.e2 = np.cross(self.up, self.e1)
+        self.beyond = np.inf if beyond is None else float(beyond)
+        seg = np.zeros((0, 3)) if item is None else np.asarray(item, dtype=np.float64).reshape(-1, 3)
+        both = np.concatenate([pts, seg])
+        if not len(both):
+            self.lo, self.shape = np.zeros(2), (1, 1)
+            self.height = np.full((1, 1), -np.inf)
+            self.unknown = -np.inf
+            self.coverage = 0.0
+            return
+        uv = both @ np.stack([self.e1, self.e2], axis=1)
+        self.lo = uv.min(axis=0)
+        ij = np.floor((uv - self.lo) / self.cell).astype(np.intp)
+        self.shape = tuple(int(v) for v in ij.max(axis=0) + 1)
+        flat = ij[:, 0] * self.shape[1] + ij[:, 1]
+        h = both @ self.up
+        top = np.full(self.shape[0] * self.shape[1], -np.inf)
+        np.maximum.at(top, flat[:len(pts)], h[:len(pts)])
+        if len(seg):
+            base = float(np.percentile(h[len(pts):], 1.0)) if support is None else float(support)
+            item_cells = np.unique(flat[len(pts):])
+            top[item_cells] = np.where(np.isfinite(top[item_cells]), np.minimum(top[item_cells], base), base)
+        top = top.reshape(self.shape)
+        self.unknown = float(h[:len(pts)].max()) if len(pts) else float(h.max())
+        seen = np.isfinite(top)
+        if fill > 0:
+            near = maximum_filter(np.where(seen, top, -np.inf), size=2 * int(fill) + 1, mode="constant", cval=-np.inf)
+            top = np.where(seen, top, near)
+        self.coverage = self._coverage(np.isfinite(top), ij[len(pts):] if len(seg) else None)
+        if beyond is None:  # a frame walled in (a tote): its walls go on out of view; else its floor does
+            k = 3  # the edge: at each place along the border, the highest known of the outermost k columns
+            edge = np.concatenate([top[:k].max(axis=0), top[-k:].max(axis=0), top[:, :k].max(axis=1),
+                                   top[:, -k:].max(axis=1)])
+            edge = edge[np.isfinite(edge)]
+            low = float(np.percentile(h, 5.0)) if not len(seg) else (
+                float(np.percentile(h[len(pts):], 1.0)) if support is None else float(support))
+            walled = not len(edge) or float(np.median(edge)) > low + WALLED_RISE
+            self.beyond = np.inf if walled else float(edge.max())
+        top = np.where(np.isfinite(top), top, self.unknown)
+        if dilate > 0:
+            top = maximum_filter(top, size=2 * int(dilate) + 1, mode="constant", cval=self.unknown)
+        self.height = top
+
+    def _coverage(self, known: np.ndarray, item_ij: np.ndarray | None) -> float:
+        """Share of known columns: around the item (its footprint grown by ``FRAME_REACH``), or the frame's."""
+        if item_ij is None or not len(item_ij):
+            return float(known.mean())
+        r = int(np.ceil(FRAME_REACH / self.cell))
+        lo, hi = item_ij.min(axis=0) - r, item_ij.max(axis=0) + r + 1
+        total = int(np.prod(hi - lo))
+        a, b = np.maximum(lo, 0), np.minimum(hi, self.shape)
+        return float(known[a[0]:b[0], a[1]:b[1]].sum()) / total
+
+    def blocked_height(self, points: np.ndarray) -> np.ndarray:
+        """Height along ``up`` up to which the column of each point is blocked (``(...,)``)."""
+        q = np.asarray(points, dtype=np.float64)
+        ij0 = np.floor((q @ self.e1 - self.lo[0]) / self.cell).astype(np.intp)
+        ij1 = np.floor((q @ self.e2 - self.lo[1]) / self.cell).astype(np.intp)
+        inside = (ij0 >= 0) & (ij0 < self.shape[0]) & (ij1 >= 0) & (ij1 < self.shape[1])
+        v = self.height[np.clip(ij0, 0, self.shape[0] - 1), np.clip(ij1, 0, self.shape[1] - 1)]
+        return np.where(inside, v, self.beyond)
+
+
 @dataclass(frozen=True)
 class SweepResult:
     """Outcome of :func:`swept_collisions`.
@@ -222,7 +358,8 @@ class SweepResult:
     hit : (M,) bool
         The swept tool meets an obstacle point or a wall.
     reason : (M,) int8
-        :data:`FREE`, :data:`FINGERS`, :data:`CUP`, :data:`BODY` or :data:`WALL` (first in that order).
+        :data:`FREE`, :data:`FINGERS`, :data:`CUP`, :data:`BODY`, :data:`WALL` or :data:`UNSEEN` (first
+        in that order).
     """
 
     hit: np.ndarray
@@ -359,6 +496,19 @@ def _wall_hits(poses: np.ndarray, g: GripperSpec, half_w: np.ndarray, walls: Wal
     return ((s < p.margin) & (h[:, None, :] < walls.top[None, :, None])).any(axis=(1, 2))
 
 
+def _unseen_hits(poses: np.ndarray, g: GripperSpec, half_w: np.ndarray, unseen: UnseenSpace, p: SweepParams,
+                 block: int = 64) -> np.ndarray:
+    """(M,) bool: a sampled point of the swept tool lies more than ``margin`` below its column's blocked height."""
+    q0, e = _edge_samples(g, p)
+    out = np.zeros(len(poses), dtype=bool)
+    for s in range(0, len(poses), block):
+        R, t, hw = poses[s:s + block, :3, :3], poses[s:s + block, :3, 3], half_w[s:s + block]
+        q = q0[None] + (hw[:, None] * e[None])[..., None] * np.array([1.0, 0.0, 0.0])
+        world = np.einsum("mij,msj->msi", R, q) + t[:, None]
+        out[s:s + block] = (world @ unseen.up < unseen.blocked_height(world) - p.margin).any(axis=1)
+    return out
+
+
 def half_openings(poses: Any, g: GripperSpec, widths: Any) -> tuple[np.ndarray, np.ndarray]:
     """Validated ``(M, 4, 4)`` poses and ``(M,)`` half openings (0 for suction; NaN widths = the maximum)."""
     P = check_pose(np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4), name="poses")
@@ -387,6 +537,7 @@ def swept_collisions(
     *,
     widths: Any = None,
     walls: Walls | None = None,
+    unseen: UnseenSpace | None = None,
     params: SweepParams | None = None,
     block: int = 64,
 ) -> SweepResult:
@@ -406,6 +557,9 @@ def swept_collisions(
         Opening of the fingers on the approach (m); default (and NaN) the gripper's maximum.
     walls : Walls, optional
         Workspace walls the whole swept tool must stay inside.
+    unseen : UnseenSpace, optional
+        The space the camera did not see: the swept tool's sampled edges (as for ``walls``) must
+        stay above it, within ``margin``.
     params : SweepParams, optional
         Stand-off, margin and the contact tolerances.
     block : int
@@ -423,7 +577,14 @@ def swept_collisions(
     if len(P) == 0:
         return SweepResult(np.zeros(0, dtype=bool), np.zeros(0, dtype=np.int8))
     with blas_limit(1):  # small products: BLAS threads only add synchronisation
-        return _sweep(P, half_w, gripper, obstacles, walls, p, block)
+        res = _sweep(P, half_w, gripper, obstacles, walls, p, block)
+        if unseen is not None:
+            free = ~res.hit
+            hit = np.zeros(len(P), dtype=bool)
+            hit[free] = _unseen_hits(P[free], gripper, half_w[free], unseen, p, block)
+            res.reason[hit] = UNSEEN
+            res = SweepResult(res.reason != FREE, res.reason)
+        return res
 
 
 def candidate_pairs(poses: np.ndarray, half_w: np.ndarray, gripper: GripperSpec, index: ObstacleIndex,

@@ -34,6 +34,7 @@ thesis sections 3.2.1 (Tables 3.1, 3.2), 5.2 (CNA + Pincher on soft items) and 5
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -41,7 +42,8 @@ import numpy as np
 from ..cloud.filters import voxel_downsample
 from .._threads import blas_limit
 from ..cloud.types import PointsLike, as_points
-from ..collision import REASON_NAMES, ObstacleIndex, SweepParams, Walls, half_openings, swept_collisions
+from ..collision import (FRAME_COVERAGE, REASON_NAMES, ObstacleIndex, SweepParams, UnseenSpace, Walls, half_openings,
+                         swept_collisions)
 from ..errors import InvalidParameterError
 from ..grasp import Grasps
 from ..grippers import GripperSpec, get_gripper
@@ -186,9 +188,11 @@ def rank_robust(
     """Drop the grasps whose tool hits an obstacle and rank the rest by ``p_success``.
 
     1. The nominal swept tool (:func:`graspkit.collision.swept_collisions`, from the pre-grasp to
-       the grasp, fingers at the grasp's width) is tested against ``obstacles`` and ``walls``; the
-       grasps that hit are dropped, and ``info["dropped"]`` counts them by reason (fingers, cup,
-       body, wall).  A soft pinch keeps ``floor_clearance`` from the obstacles instead of the margin.
+       the grasp, fingers at the grasp's width) is tested against ``obstacles`` and ``walls``, and,
+       where the obstacles are a whole frame, against the space the camera did not see
+       (:class:`graspkit.collision.UnseenSpace`; ``sweep.unseen=False`` turns it off); the grasps
+       that hit are dropped, and ``info["dropped"]`` counts them by reason (fingers, cup, body,
+       wall, unseen).  A soft pinch keeps ``floor_clearance`` from the obstacles instead of the margin.
     2. :func:`p_success` writes ``meta["p_success"]``.
     3. ``rank="robust"`` sorts by ``p_success`` rounded to 0.001 (differences below one in a
        thousand are noise of the K samples), best first, and among equals keeps the planner's own
@@ -224,13 +228,17 @@ def rank_robust(
         return grasps.with_meta(p_success=np.zeros(0))
     widths = None if g.is_suction else np.where(np.isfinite(grasps.widths), np.minimum(grasps.widths, g.max_opening),
                                                 g.max_opening)
-    nominal = sw if not (soft_share(soft) > 0 and not g.is_suction) else SweepParams(
-        approach_distance=sw.approach_distance, margin=min(sw.margin, p.floor_clearance),
-        contact_tolerance=sw.contact_tolerance, tip_tolerance=sw.tip_tolerance, cell=sw.cell, wall_step=sw.wall_step)
-    obs = None
+    nominal = sw if not (soft_share(soft) > 0 and not g.is_suction) else replace(
+        sw, margin=min(sw.margin, p.floor_clearance))
+    obs = unseen = None
     if obstacles is not None:
         obs = obstacles if isinstance(obstacles, ObstacleIndex) else ObstacleIndex(obstacles, sw.cell)
-    hits = swept_collisions(grasps.poses, g, obs, widths=widths, walls=walls, params=nominal)
+        if sw.unseen and len(obs):
+            u = check_up(up)
+            pts = as_points(points, name="points", min_points=1)
+            unseen = UnseenSpace(obs, u, item=pts, support=support_level(pts, u, floor_height, obs))
+            unseen = unseen if unseen.coverage >= FRAME_COVERAGE else None
+    hits = swept_collisions(grasps.poses, g, obs, widths=widths, walls=walls, unseen=unseen, params=nominal)
     dropped = {name: int((hits.reason == code).sum()) for code, name in REASON_NAMES.items()}
     kept = grasps.filter(~hits.hit)
     info = dict(grasps.info)

@@ -74,5 +74,5 @@ def test_robust_pick_beats_the_nominal_one_on_each_item(counts):
 
 
 PINNED = {("balloons", 0): {"nominal": 77, "robust": 80}, ("balloons", 2): {"nominal": 78, "robust": 80},
-          ("band_aid_tape", 0): {"nominal": 22, "robust": 25}, ("band_aid_tape", 2): {"nominal": 21, "robust": 37},
+          ("band_aid_tape", 0): {"nominal": 24, "robust": 25}, ("band_aid_tape", 2): {"nominal": 23, "robust": 37},
           ("windex", 0): {"nominal": 75, "robust": 80}, ("windex", 2): {"nominal": 80, "robust": 80}}
