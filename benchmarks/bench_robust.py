@@ -6,7 +6,9 @@
 * ``soft pinch``: :func:`graspkit.robust.soft_pinch` on a 30,000-point cloth with a fold;
 * ``sweep, tote``: :func:`graspkit.collision.swept_collisions` of 200 tilted wide-gripper grasps
   against 20,000 points of a tote's floor and walls (the goal: a few ms), with the obstacles indexed
-  once (``indexed``) and from the raw points.
+  once (``indexed``) and from the raw points;
+* ``unseen``: building the :class:`graspkit.collision.UnseenSpace` of that tote, and the same
+  sweep with it.
 
 Run with ``pytest benchmarks/bench_robust.py``.  ``python benchmarks/bench_robust.py`` prints, per case,
 the median wall time and the median CPU time of the process (``time.process_time``) over 9 runs: on a
@@ -20,7 +22,7 @@ import time
 import numpy as np
 import pytest
 
-from graspkit.collision import ObstacleIndex, swept_collisions
+from graspkit.collision import ObstacleIndex, UnseenSpace, swept_collisions
 from graspkit.grippers import PINCHER, VACUUM, WIDE_PARALLEL
 from graspkit.robust import p_success, soft_pinch
 from graspkit.transforms import frame_from_approach, pose_from_rt
@@ -110,14 +112,32 @@ def test_sweep_tote_raw(benchmark, scenes):
     assert 0 < res.hit.sum() < M
 
 
+def test_unseen_space_build(benchmark, scenes):
+    benchmark.group = "sweep"
+    benchmark.name = "unseen space of a 20k-point tote, built"
+    space = benchmark(UnseenSpace, scenes["tote"], (0.0, 0.0, 1.0))
+    assert space.coverage > 0.9
+
+
+def test_sweep_tote_unseen(benchmark, scenes):
+    benchmark.group = "sweep"
+    benchmark.name = "sweep, tote: 200 wide grasps, 20k points, indexed, with the unseen space"
+    index, space = ObstacleIndex(scenes["tote"]), UnseenSpace(scenes["tote"], (0.0, 0.0, 1.0))
+    res = benchmark(swept_collisions, scenes["tilted"], WIDE_PARALLEL, index, unseen=space)
+    assert res.hit.sum() >= swept_collisions(scenes["tilted"], WIDE_PARALLEL, index).hit.sum()
+
+
 def _cases(s):
     index = ObstacleIndex(s["tote"])
+    space = UnseenSpace(s["tote"], (0.0, 0.0, 1.0))
     return {
         "suction, book": lambda: p_success(s["suction"], s["book"], VACUUM, rng=0),
         "pincher, bar": lambda: p_success(s["pinch"], s["bar"], PINCHER, rng=0),
         "soft pinch, cloth": lambda: soft_pinch(s["cloth"], "pincher", floor_height=0.0, rng=0),
         "sweep, tote, indexed": lambda: swept_collisions(s["tilted"], WIDE_PARALLEL, index),
         "sweep, tote, raw": lambda: swept_collisions(s["tilted"], WIDE_PARALLEL, s["tote"]),
+        "unseen space, built": lambda: UnseenSpace(s["tote"], (0.0, 0.0, 1.0)),
+        "sweep, tote, unseen": lambda: swept_collisions(s["tilted"], WIDE_PARALLEL, index, unseen=space),
     }
 
 
