@@ -57,7 +57,7 @@ from .transforms import check_pose
 
 __all__ = ["SweepParams", "ObstacleIndex", "Walls", "UnseenSpace", "SweepResult", "swept_collisions",
            "candidate_pairs", "tool_part_codes", "local_pairs", "frame_coordinates", "half_openings", "FREE",
-           "FINGERS", "CUP", "BODY", "WALL", "UNSEEN", "REASON_NAMES"]
+           "FINGERS", "CUP", "BODY", "WALL", "UNSEEN", "REASON_NAMES", "dot3"]
 
 #: Reason codes of :class:`SweepResult` (the first part hit, in this order of precedence).
 FREE, FINGERS, CUP, BODY, WALL, UNSEEN = 0, 1, 2, 3, 4, 5
@@ -222,10 +222,18 @@ class Walls:
         return cls(np.array(rows), ez.copy(), np.array(tops))
 
 
+def dot3(p: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``p @ v`` for (..., 3) points and a 3-vector, without BLAS (for a 3-long inner product its call costs
+    more than the work)."""
+    return p[..., 0] * v[0] + p[..., 1] * v[1] + p[..., 2] * v[2]
+
+
 #: Least :attr:`UnseenSpace.coverage` of obstacles that are a whole frame.
 FRAME_COVERAGE = 0.5
 #: How far around the item's footprint the frame must be known (m).
 FRAME_REACH = 0.10
+#: Most obstacle (and item) points the map is built from: an even subset of a larger frame.
+MAP_POINTS = 50_000
 #: A frame whose edge stands this much above the item's support is walled in (m).
 WALLED_RISE = 0.05
 
@@ -282,7 +290,12 @@ class UnseenSpace:
         from .transforms import orthonormal_axis
 
         pts = np.asarray(getattr(obstacles, "points", obstacles), dtype=np.float64).reshape(-1, 3)
-        pts = pts[np.isfinite(pts).all(axis=1)]
+        step = -(-len(pts) // MAP_POINTS)  # an even subset: some tens of points per column are plenty
+        pts = pts[::step] if step > 1 else pts
+        if not isinstance(obstacles, ObstacleIndex):  # an index holds finite points only
+            pts = pts[np.isfinite(pts).all(axis=1)]
+        if item is not None and len(item) > MAP_POINTS:
+            item = np.asarray(item, dtype=np.float64)[::-(-len(item) // MAP_POINTS)]
         u = np.asarray(up, dtype=np.float64)
         self.up, self.cell = u / np.linalg.norm(u), float(cell)
         self.e1 = orthonormal_axis(self.up)
@@ -296,12 +309,12 @@ class UnseenSpace:
             self.unknown = -np.inf
             self.coverage = 0.0
             return
-        uv = both @ np.stack([self.e1, self.e2], axis=1)
+        uv = np.stack([dot3(both, self.e1), dot3(both, self.e2)], axis=-1)
         self.lo = uv.min(axis=0)
         ij = np.floor((uv - self.lo) / self.cell).astype(np.intp)
         self.shape = tuple(int(v) for v in ij.max(axis=0) + 1)
         flat = ij[:, 0] * self.shape[1] + ij[:, 1]
-        h = both @ self.up
+        h = dot3(both, self.up)
         top = np.full(self.shape[0] * self.shape[1], -np.inf)
         np.maximum.at(top, flat[:len(pts)], h[:len(pts)])
         if len(seg):
@@ -342,8 +355,8 @@ class UnseenSpace:
     def blocked_height(self, points: np.ndarray) -> np.ndarray:
         """Height along ``up`` up to which the column of each point is blocked (``(...,)``)."""
         q = np.asarray(points, dtype=np.float64)
-        ij0 = np.floor((q @ self.e1 - self.lo[0]) / self.cell).astype(np.intp)
-        ij1 = np.floor((q @ self.e2 - self.lo[1]) / self.cell).astype(np.intp)
+        ij0 = np.floor((dot3(q, self.e1) - self.lo[0]) / self.cell).astype(np.intp)
+        ij1 = np.floor((dot3(q, self.e2) - self.lo[1]) / self.cell).astype(np.intp)
         inside = (ij0 >= 0) & (ij0 < self.shape[0]) & (ij1 >= 0) & (ij1 < self.shape[1])
         v = self.height[np.clip(ij0, 0, self.shape[0] - 1), np.clip(ij1, 0, self.shape[1] - 1)]
         return np.where(inside, v, self.beyond)
@@ -505,7 +518,7 @@ def _unseen_hits(poses: np.ndarray, g: GripperSpec, half_w: np.ndarray, unseen: 
         R, t, hw = poses[s:s + block, :3, :3], poses[s:s + block, :3, 3], half_w[s:s + block]
         q = q0[None] + (hw[:, None] * e[None])[..., None] * np.array([1.0, 0.0, 0.0])
         world = np.einsum("mij,msj->msi", R, q) + t[:, None]
-        out[s:s + block] = (world @ unseen.up < unseen.blocked_height(world) - p.margin).any(axis=1)
+        out[s:s + block] = (dot3(world, unseen.up) < unseen.blocked_height(world) - p.margin).any(axis=1)
     return out
 
 

@@ -11,11 +11,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError, cKDTree
+from scipy.ndimage import binary_dilation
+from scipy.spatial import ConvexHull, QhullError
 
 from ..cloud.types import PointsLike, as_points
 from .._validate import as_rng, check_up
 from ..errors import InvalidParameterError
+from ..collision import dot3
 from ..transforms import matrix_from_axis_angle, orthonormal_axis
 
 __all__ = ["RobustParams", "perturbations", "estimate_mass", "check_imprecision", "support_level", "TopMap"]
@@ -239,34 +241,44 @@ def support_level(pts: np.ndarray, up: np.ndarray, floor_height: float | None, o
     """
     if floor_height is not None:
         return float(floor_height)
-    low = float(np.percentile(pts @ up, 1.0))
+    low = float(np.percentile(dot3(pts, up), 1.0))
     if obstacles is None:
         return low
     cell = 0.005
     e1 = orthonormal_axis(up)
     e2 = np.cross(up, e1)
-    basis = np.stack([e1, e2, up], axis=1)
-    seg = pts @ basis
+
+    def frame(q: np.ndarray) -> np.ndarray:  # (n, 3) in (e1, e2, up)
+        return np.stack([dot3(q, e1), dot3(q, e2), dot3(q, up)], axis=-1)
+
+    seg = frame(pts)
     lo, hi = seg[:, :2].min(axis=0) - SUPPORT_RING, seg[:, :2].max(axis=0) + SUPPORT_RING
     top = low + SUPPORT_TOLERANCE
     centres = getattr(obstacles, "centres", None)
     if centres is not None:  # an ObstacleIndex: its cells first, then the points of the cells that may count
         if not len(centres):
             return low
-        c = centres @ basis
+        c = frame(centres)
         r = obstacles.half_diagonal
         near = ((c[:, :2] >= lo - r) & (c[:, :2] <= hi + r)).all(axis=1) & (c[:, 2] <= top + r)
         idx = np.flatnonzero(near)
         _, rows = obstacles.expand(np.zeros(len(idx), dtype=np.intp), idx)
-        obs = obstacles.points[rows] @ basis
+        obs = frame(obstacles.points[rows])
     else:
-        obs = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3) @ basis
+        obs = frame(np.asarray(obstacles, dtype=np.float64).reshape(-1, 3))
     obs = obs[((obs[:, :2] >= lo) & (obs[:, :2] <= hi)).all(axis=1) & (obs[:, 2] <= top)]
     if len(obs) < 10:
         return low
-    foot = np.unique(np.floor(seg[:, :2] / cell), axis=0) * cell + cell / 2
-    d, _ = cKDTree(foot).query(obs[:, :2], distance_upper_bound=SUPPORT_RING + cell)
-    under = obs[np.isfinite(d), 2]
+    # the footprint on a grid, grown by the ring (a disc): which obstacle points lie in it
+    r = int(np.ceil(SUPPORT_RING / cell))
+    ij = np.floor((seg[:, :2] - lo) / cell).astype(np.intp)
+    shape = tuple(int(v) for v in np.floor((hi - lo) / cell).astype(np.intp) + 1)
+    foot = np.zeros(shape, dtype=bool)
+    foot[ij[:, 0], ij[:, 1]] = True
+    di, dj = np.mgrid[-r:r + 1, -r:r + 1]
+    foot = binary_dilation(foot, structure=di ** 2 + dj ** 2 <= r * r)
+    oij = np.clip(np.floor((obs[:, :2] - lo) / cell).astype(np.intp), 0, np.array(shape) - 1)
+    under = obs[foot[oij[:, 0], oij[:, 1]], 2]
     if len(under) < 10:
         return low
     return min(low, float(np.median(under)))
