@@ -115,3 +115,17 @@ def test_beyond_a_walled_frame_is_blocked_beyond_a_table_only_its_edge(tote):
     # the tilted grasp whose body leaves the table patch is free there, and caught in the tote
     pose = _tilted(70.0, [0.2, 0.0, TOP])[None]
     assert not swept_collisions(pose, PINCHER, table, unseen=space).hit[0]
+
+
+def test_a_large_frame_is_mapped_from_an_even_subset_close_to_the_whole(tote, monkeypatch):
+    import graspkit.collision as collision
+
+    box, obstacles = tote
+    dense = np.concatenate([obstacles + np.random.default_rng(k).normal(0, 2e-4, obstacles.shape) for k in range(6)])
+    assert len(dense) > collision.MAP_POINTS
+    sub = UnseenSpace(dense, UP, item=box, support=0.0)
+    monkeypatch.setattr(collision, "MAP_POINTS", len(dense) + 1)
+    whole = UnseenSpace(dense, UP, item=box, support=0.0)
+    assert sub.shape == whole.shape and sub.beyond == whole.beyond
+    err = np.abs(sub.height - whole.height)
+    assert (err <= 2e-3).mean() >= 0.99 and err.max() <= 0.01  # a few columns at the walls' feet differ
