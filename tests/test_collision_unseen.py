@@ -117,15 +117,17 @@ def test_beyond_a_walled_frame_is_blocked_beyond_a_table_only_its_edge(tote):
     assert not swept_collisions(pose, PINCHER, table, unseen=space).hit[0]
 
 
-def test_a_large_frame_is_mapped_from_an_even_subset_close_to_the_whole(tote, monkeypatch):
-    import graspkit.collision as collision
+def test_a_large_frame_is_mapped_from_a_spread_subset_close_to_the_whole(monkeypatch):
+    import graspkit.visibility as collision
 
-    box, obstacles = tote
-    dense = np.concatenate([obstacles + np.random.default_rng(k).normal(0, 2e-4, obstacles.shape) for k in range(6)])
-    assert len(dense) > collision.MAP_POINTS
-    sub = UnseenSpace(dense, UP, item=box, support=0.0)
-    monkeypatch.setattr(collision, "MAP_POINTS", len(dense) + 1)
-    whole = UnseenSpace(dense, UP, item=box, support=0.0)
+    step = 0.0015  # about a depth camera's density at 0.5-1 m
+    box = _grid(0.15, 0.25, -0.05, 0.05, TOP, step)
+    walls = [_wall_x(s * 0.3, -0.2, 0.2, SEEN_WALL, step) for s in (-1, 1)]
+    walls += [_wall_x(s * 0.2, -0.3, 0.3, SEEN_WALL, step)[:, [1, 0, 2]] for s in (-1, 1)]
+    frame = np.concatenate([_grid(-0.3, 0.3, -0.2, 0.2, 0.0, step)] + walls)
+    assert len(frame) > 2 * collision.MAP_POINTS
+    sub = UnseenSpace(frame, UP, item=box, support=0.0)
+    monkeypatch.setattr(collision, "MAP_POINTS", len(frame) + 1)
+    whole = UnseenSpace(frame, UP, item=box, support=0.0)
     assert sub.shape == whole.shape and sub.beyond == whole.beyond
-    err = np.abs(sub.height - whole.height)
-    assert (err <= 2e-3).mean() >= 0.99 and err.max() <= 0.01  # a few columns at the walls' feet differ
+    np.testing.assert_allclose(sub.height, whole.height, atol=2e-3)

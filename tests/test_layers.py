@@ -31,6 +31,7 @@ LAYERS: dict[str, int] = {
     "graspkit.data": 5,
     "graspkit.workspace": 5,
     "graspkit.collision": 5,
+    "graspkit.visibility": 4,  # the unseen space: below collision, which sweeps the tool against it
     "graspkit.robust": 5,
     "graspkit.cna": 6,
     "graspkit.haf": 6,

@@ -17,7 +17,7 @@ from scipy.spatial import ConvexHull, QhullError
 from ..cloud.types import PointsLike, as_points
 from .._validate import as_rng, check_up
 from ..errors import InvalidParameterError
-from ..collision import dot3
+from ..visibility import dot3
 from ..transforms import matrix_from_axis_angle, orthonormal_axis
 
 __all__ = ["RobustParams", "perturbations", "estimate_mass", "check_imprecision", "support_level", "TopMap"]
