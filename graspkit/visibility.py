@@ -13,6 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from ._validate import check_positive, check_up
+from .errors import InvalidParameterError
 from .transforms import orthonormal_axis
 
 __all__ = ["UnseenSpace", "FRAME_COVERAGE", "FRAME_REACH", "WALLED_RISE", "MAP_POINTS", "dot3"]
@@ -22,6 +24,19 @@ def dot3(p: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``p @ v`` for (..., 3) points and a 3-vector, without BLAS (for a 3-long inner product its call costs
     more than the work)."""
     return p[..., 0] * v[0] + p[..., 1] * v[1] + p[..., 2] * v[2]
+
+
+def _points(value: Any, name: str) -> np.ndarray:
+    """``value`` as an (N, 3) float array (an empty input as (0, 3)), or a named error."""
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(f"{name} must be an (N, 3) array of points (m), got {type(value).__name__}") from None
+    if arr.size == 0:
+        return arr.reshape(0, 3)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise InvalidParameterError(f"{name} must be an (N, 3) array of points (m), got shape {arr.shape}")
+    return arr
 
 
 def _spread_subset(pts: np.ndarray, n: int) -> np.ndarray:
@@ -95,18 +110,22 @@ class UnseenSpace:
                  cell: float = 0.01, fill: int = 2, dilate: int = 1, beyond: float | None = None) -> None:
         from scipy.ndimage import maximum_filter
 
-
-        pts = np.asarray(getattr(obstacles, "points", obstacles), dtype=np.float64).reshape(-1, 3)
+        u = check_up(up)
+        cell = check_positive("cell", cell, "m")
+        for name, v in (("fill", fill), ("dilate", dilate)):
+            if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 0:
+                raise InvalidParameterError(f"{name} must be a whole number of cells >= 0, got {v!r}")
+        pts = _points(getattr(obstacles, "points", obstacles), "obstacles")
         pts = _spread_subset(pts, MAP_POINTS)  # some tens of points per column are plenty
         pts = pts[np.isfinite(pts).all(axis=1)]
+        seg = np.zeros((0, 3))
         if item is not None:
-            item = _spread_subset(np.asarray(item, dtype=np.float64).reshape(-1, 3), MAP_POINTS)
-        u = np.asarray(up, dtype=np.float64)
-        self.up, self.cell = u / np.linalg.norm(u), float(cell)
+            seg = _spread_subset(_points(item, "item"), MAP_POINTS)
+            seg = seg[np.isfinite(seg).all(axis=1)]
+        self.up, self.cell = u, float(cell)
         self.e1 = orthonormal_axis(self.up)
         self.e2 = np.cross(self.up, self.e1)
         self.beyond = np.inf if beyond is None else float(beyond)
-        seg = np.zeros((0, 3)) if item is None else np.asarray(item, dtype=np.float64).reshape(-1, 3)
         both = np.concatenate([pts, seg])
         if not len(both):
             self.lo, self.shape = np.zeros(2), (1, 1)

@@ -131,3 +131,22 @@ def test_a_large_frame_is_mapped_from_a_spread_subset_close_to_the_whole(monkeyp
     whole = UnseenSpace(frame, UP, item=box, support=0.0)
     assert sub.shape == whole.shape and sub.beyond == whole.beyond
     np.testing.assert_allclose(sub.height, whole.height, atol=2e-3)
+
+
+def test_bad_inputs_are_named(tote):
+    from graspkit.errors import InvalidParameterError
+
+    box, obstacles = tote
+    with pytest.raises(InvalidParameterError, match="up"):
+        UnseenSpace(obstacles, (0.0, 0.0, 0.0))
+    with pytest.raises(InvalidParameterError, match="cell"):
+        UnseenSpace(obstacles, UP, cell=0.0)
+    with pytest.raises(InvalidParameterError, match="dilate"):
+        UnseenSpace(obstacles, UP, dilate=-1)
+    with pytest.raises(InvalidParameterError, match="obstacles"):
+        UnseenSpace(np.zeros((3, 2)), UP)
+    with pytest.raises(InvalidParameterError, match="item"):
+        UnseenSpace(obstacles, UP, item=np.zeros(5))
+    # non-finite rows are dropped, not mapped
+    noisy = np.concatenate([obstacles, np.full((3, 3), np.nan)])
+    np.testing.assert_array_equal(UnseenSpace(noisy, UP, item=box).height, UnseenSpace(obstacles, UP, item=box).height)
