@@ -27,6 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "robot": ("graspkit.robot.cli", "Baxter and UR5 reachability: study, grasp checks"),
     "pick": ("graspkit.strategy.cli", "plan a pick with the strategy table or the learned selector"),
     "experiments": ("graspkit.experiments.cli", "reproduce the thesis's chapter 4 in simulation (tables, figures, goals)"),
+    "worlds": ("graspkit.experiments.cli", "the robust pick against the nominal one, in the default world and a harsh one"),
     "view": ("graspkit.viz.cli", "serve a 3D view of a cloud and its grasps on localhost (viser)"),
 }
 

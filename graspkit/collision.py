@@ -26,10 +26,10 @@ stay ``margin`` inside every one of them.  They are tested on points sampled on 
 edges (corners and every ``wall_step`` along the edges; cylinders as their circumscribed
 octagons), which is exact for unbounded planes and within ``wall_step`` at a rim.
 
-**Unseen space** (:class:`UnseenSpace`) is what a camera above the scene did not see: the space below
-each observed surface, the holes a depth camera leaves on steep walls, and everything beyond the
-observed frame (a tote's upper walls, out of view).  It is a height map along ``up``, and the swept
-tool must stay above it.
+**Unseen space** (:class:`graspkit.visibility.UnseenSpace`) is what a camera above the scene did not
+see: the space below each observed surface, the holes a depth camera leaves on steep walls, and,
+beyond a walled frame, everything (a tote's upper walls, out of view).  It is a height map along
+``up``, and the swept tool must stay above it.
 
 Speed: the obstacle points are binned once into cubic cells (:class:`ObstacleIndex`).  Cell
 centres are tested first against the tool grown by the cell's half diagonal (a conservative
@@ -54,11 +54,11 @@ from ._threads import blas_limit
 from .errors import InvalidParameterError
 from .grippers import GripperSpec
 from .transforms import check_pose
-from .visibility import FRAME_COVERAGE, UnseenSpace, dot3
+from .visibility import UnseenSpace, dot3
 
 __all__ = ["SweepParams", "ObstacleIndex", "Walls", "UnseenSpace", "SweepResult", "swept_collisions",
            "candidate_pairs", "tool_part_codes", "local_pairs", "frame_coordinates", "half_openings", "FREE",
-           "FINGERS", "CUP", "BODY", "WALL", "UNSEEN", "REASON_NAMES", "dot3"]
+           "FINGERS", "CUP", "BODY", "WALL", "UNSEEN", "REASON_NAMES"]
 
 #: Reason codes of :class:`SweepResult` (the first part hit, in this order of precedence).
 FREE, FINGERS, CUP, BODY, WALL, UNSEEN = 0, 1, 2, 3, 4, 5

@@ -141,8 +141,10 @@ class UnseenSpace:
         h = dot3(both, self.up)
         top = np.full(self.shape[0] * self.shape[1], -np.inf)
         np.maximum.at(top, flat[:len(pts)], h[:len(pts)])
+        # the item's support, or without an item the frame's low points
+        base = float(support) if support is not None else float(np.percentile(h[len(pts):] if len(seg) else h,
+                                                                               1.0 if len(seg) else 5.0))
         if len(seg):
-            base = float(np.percentile(h[len(pts):], 1.0)) if support is None else float(support)
             item_cells = np.unique(flat[len(pts):])
             top[item_cells] = np.where(np.isfinite(top[item_cells]), np.minimum(top[item_cells], base), base)
         top = top.reshape(self.shape)
@@ -157,9 +159,7 @@ class UnseenSpace:
             edge = np.concatenate([top[:k].max(axis=0), top[-k:].max(axis=0), top[:, :k].max(axis=1),
                                    top[:, -k:].max(axis=1)])
             edge = edge[np.isfinite(edge)]
-            low = float(np.percentile(h, 5.0)) if not len(seg) else (
-                float(np.percentile(h[len(pts):], 1.0)) if support is None else float(support))
-            walled = not len(edge) or float(np.median(edge)) > low + WALLED_RISE
+            walled = not len(edge) or float(np.median(edge)) > base + WALLED_RISE
             self.beyond = np.inf if walled else float(edge.max())
         top = np.where(np.isfinite(top), top, self.unknown)
         if dilate > 0:

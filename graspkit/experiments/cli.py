@@ -6,6 +6,8 @@ Examples
 ``graspkit experiments --out /tmp/ch4 --quick``
 ``graspkit experiments --out /tmp/ch4 --attempts 5 --items crayons,duct_tape,balloons``
 ``graspkit experiments --out docs/experiments --stages future --merge`` (AGILE vs HAF with ``wide``)
+``graspkit worlds --attempts 3 --workers 2 --out docs/robust/worlds.md`` (the robust pick against the
+nominal one, in the default world and a harsh one)
 """
 
 from __future__ import annotations
@@ -84,8 +86,37 @@ def _cmd_experiments(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_worlds(args: argparse.Namespace) -> int:
+    from .worlds import robust_vs_nominal, worlds_markdown, write_worlds
+
+    items = [s.strip() for s in args.items.split(",") if s.strip()] if args.items else None
+    res = robust_vs_nominal(attempts=args.attempts, seed=args.seed, workers=args.workers, items=items)
+    print(worlds_markdown(res))
+    if args.out:
+        print(f"written to {write_worlds(res, args.out)} (and .json)")
+    return 0
+
+
+def _register_worlds(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "worlds", help="the robust pick against the nominal one, in the default world and a harsh one",
+        description="Every isolated-item strategy with the nominal pick and with the defaults, in the simulator's "
+                    "default world and in a harsh one (clean segments, Kinect v2 depth noise, 1.5 cm / 3 deg of arm "
+                    "error); graspkit.experiments.worlds.")
+    p.add_argument("--attempts", type=int, default=3, help="attempts per item (default 3)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=1, help="local worker processes of the trials (default 1)")
+    p.add_argument("--items", default=None, help="comma-separated item names (default: each strategy's own)")
+    p.add_argument("--out", default=None, help="write the markdown table here, and the numbers beside it as .json")
+    p.set_defaults(func=_cmd_worlds)
+
+
 def register(subparsers: Any) -> None:
-    """Add the ``experiments`` subcommand to the ``graspkit`` parser."""
+    """Add the ``experiments`` and ``worlds`` subcommands to the ``graspkit`` parser (each unless present)."""
+    if "worlds" not in subparsers.choices:
+        _register_worlds(subparsers)
+    if "experiments" in subparsers.choices:
+        return
     p = subparsers.add_parser(
         "experiments", help="reproduce the thesis's chapter 4 in simulation (tables, figures, goals)",
         description="Table 4.1 from an oracle pose search, Tables 4.3-4.7, Figures 4.2 and 4.4-4.8, AGILE vs HAF, "

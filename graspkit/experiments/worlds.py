@@ -17,12 +17,11 @@ strategy table (CNA) or of the AGILE-vs-HAF comparison (HAF, AGILE); the seeds a
 
 Command::
 
-    python -m graspkit.experiments.worlds --attempts 3 --out docs/robust/worlds.md
+    graspkit worlds --attempts 3 --workers 2 --out docs/robust/worlds.md
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 from pathlib import Path
@@ -32,7 +31,7 @@ import numpy as np
 
 from ..errors import InvalidParameterError
 
-__all__ = ["WORLDS", "PICKS", "STRATEGIES", "robust_vs_nominal", "worlds_markdown", "main"]
+__all__ = ["WORLDS", "PICKS", "STRATEGIES", "robust_vs_nominal", "worlds_markdown", "write_worlds"]
 
 #: Isolated-item strategies compared (planner, gripper).
 STRATEGIES = (("cna", "vacuum"), ("cna", "pincher"), ("haf", "pincher"), ("agile", "pincher"))
@@ -143,26 +142,11 @@ def worlds_markdown(result: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m graspkit.experiments.worlds", description=__doc__.split("\n")[0])
-    ap.add_argument("--attempts", type=int, default=3)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--workers", type=int, default=1)
-    ap.add_argument("--items", default=None, help="comma-separated item names (default: each strategy's own)")
-    ap.add_argument("--out", default=None, help="write the markdown table here, and the numbers beside it as .json")
-    a = ap.parse_args(argv)
-    res = robust_vs_nominal(attempts=a.attempts, seed=a.seed, workers=a.workers,
-                            items=a.items.split(",") if a.items else None)
-    md = worlds_markdown(res)
-    print(md)
-    if a.out:
-        from ..cloud._fileio import atomic_write_bytes
+def write_worlds(result: dict[str, Any], out: str | Path) -> Path:
+    """Write the markdown table to ``out`` and the numbers beside it (``.json``), each atomically."""
+    from ..cloud._fileio import atomic_write_bytes
 
-        out = Path(a.out)
-        atomic_write_bytes(out, md.encode())
-        atomic_write_bytes(out.with_suffix(".json"), (json.dumps(res, indent=1, sort_keys=True) + "\n").encode())
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+    out = Path(out)
+    atomic_write_bytes(out, worlds_markdown(result).encode())
+    atomic_write_bytes(out.with_suffix(".json"), (json.dumps(result, indent=1, sort_keys=True) + "\n").encode())
+    return out

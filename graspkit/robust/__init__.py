@@ -42,8 +42,7 @@ import numpy as np
 from ..cloud.filters import voxel_downsample
 from .._threads import blas_limit
 from ..cloud.types import PointsLike, as_points
-from ..collision import (FRAME_COVERAGE, REASON_NAMES, ObstacleIndex, SweepParams, UnseenSpace, Walls, half_openings,
-                         swept_collisions)
+from ..collision import REASON_NAMES, ObstacleIndex, SweepParams, Walls, half_openings, swept_collisions
 from ..errors import InvalidParameterError
 from ..grasp import Grasps
 from ..grippers import GripperSpec, get_gripper
@@ -52,6 +51,7 @@ from .params import (RobustParams, check_imprecision, check_up, estimate_mass, p
                      support_level)
 from .soft import SoftPinch, soft_pinch, soft_pinch_success
 from .suction import suction_success
+from ..visibility import FRAME_COVERAGE, UnseenSpace
 
 __all__ = ["RobustParams", "perturbations", "estimate_mass", "p_success", "rank_robust", "soft_share", "SoftPinch",
            "soft_pinch", "soft_pinch_success"]
@@ -233,10 +233,11 @@ def rank_robust(
     obs = unseen = None
     if obstacles is not None:
         obs = obstacles if isinstance(obstacles, ObstacleIndex) else ObstacleIndex(obstacles, sw.cell)
+        u = check_up(up)
+        pts = as_points(points, name="points", min_points=1)
+        floor_height = support_level(pts, u, floor_height, obs)  # once, for the unseen space and p_success
         if sw.unseen and len(obs):
-            u = check_up(up)
-            pts = as_points(points, name="points", min_points=1)
-            unseen = UnseenSpace(obs, u, item=pts, support=support_level(pts, u, floor_height, obs))
+            unseen = UnseenSpace(obs, u, item=pts, support=floor_height)
             unseen = unseen if unseen.coverage >= FRAME_COVERAGE else None
     hits = swept_collisions(grasps.poses, g, obs, widths=widths, walls=walls, unseen=unseen, params=nominal)
     dropped = {name: int((hits.reason == code).sum()) for code, name in REASON_NAMES.items()}

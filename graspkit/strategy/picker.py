@@ -18,7 +18,7 @@ from ..cloud.types import PointsLike, as_cloud
 from ..errors import GraspkitError, InvalidParameterError
 from ..grasp import Grasps
 from ..grippers import get_gripper
-from .._validate import as_rng
+from .._validate import as_rng, check_up
 from ..planners import plan_grasps
 from .table import DEFAULT_STRATEGIES, Strategy, StrategyTable
 
@@ -317,8 +317,7 @@ def looks_like_scene(points: Any, up: Any = (0.0, 0.0, 1.0), extent: float = SCE
     pts = pts[np.isfinite(pts).all(axis=1)]
     if len(pts) < 10:
         return False
-    u = np.asarray(up, dtype=np.float64)
-    u = u / np.linalg.norm(u)
+    u = check_up(up)
     e1 = orthonormal_axis(u)
     uv = np.column_stack([pts @ e1, pts @ np.cross(u, e1)])
     lo, hi = np.percentile(uv, [1.0, 99.0], axis=0)

@@ -3,7 +3,8 @@
 import pytest
 
 from graspkit.errors import InvalidParameterError
-from graspkit.experiments.worlds import main, robust_vs_nominal, worlds_markdown
+from graspkit.cli import main
+from graspkit.experiments.worlds import robust_vs_nominal, worlds_markdown
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +44,7 @@ def test_bad_inputs_are_named():
 
 def test_command_writes_the_table_and_the_numbers(tmp_path, capsys):
     out = tmp_path / "worlds.md"
-    assert main(["--attempts", "1", "--items", "composition_book", "--out", str(out)]) == 0
+    assert main(["worlds", "--attempts", "1", "--items", "composition_book", "--out", str(out)]) == 0
     assert "| default | CNA + vacuum | 1 |" in out.read_text()
     assert out.with_suffix(".json").exists()
     assert "nominal / robust" in capsys.readouterr().out
